@@ -1,0 +1,165 @@
+"""The rotating blade with a roller damper (Zhang, Li, Nielsen, Basu, JSV 333, 2014, Section 3), as energies.
+
+Two models come from this one module:
+
+* ``blade_roller``: the 2-DOF blade–roller pendulum, states [q, θ, q̇, θ̇];
+* ``blade``: the same blade without the damper (me = m = 0 and no θ), states [q, q̇], the reference σ_q,0
+  of the reduction ratio (eq. 25).
+
+Only kinematics, energies and generalised forces are written here; the equations of motion (eqs. 21–22)
+follow from `derive.lagrange`. Signs are those of `shared/docs/equations-2dof.md`, which restores the minus
+signs the PDF extraction lost. Azimuth of blade 1: Ψ = Ωt (eq. 1, j = 1).
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import sympy as sp
+
+from derive.lagrange import LagrangianSystem, time_derivative
+from derive.spec import ModelSpec, Quantity
+
+SOURCE = "derive/blade_roller.py"
+
+#: Default smoothing rate of the friction sign, ε in tanh(θ̇/ε) (rad/s). θ̇ of a tuned roller reaches
+#: ~ωd·θmax ≈ 6.4 rad/s × 0.6 rad ≈ 4 rad/s (paper Fig. 11), so ε = 1e-3 rad/s smooths only the
+#: reversal instants (|θ̇| < 3ε spans ~1e-3 s of a 1 s roller period) while keeping the RHS C¹ for
+#: adaptive integrators and IPOPT.
+EPS_DEFAULT = 1e-3
+
+t = sp.Symbol("t", real=True)
+q, theta = sp.symbols("q theta", real=True)
+q_dot, theta_dot = sp.symbols("q_dot theta_dot", real=True)
+f0 = sp.Symbol("f0", real=True)
+m0, m1, m2, k0, c0 = sp.symbols("m0 m1 m2 k0 c0", real=True)
+me, m, Re, a, b, x0 = sp.symbols("me m Re a b x0", real=True)
+mu, Omega, g, eps = sp.symbols("mu Omega g eps", real=True)
+
+Psi = Omega * t  # eq. (1), blade j = 1
+phi = b * q  # eq. (3): blade slope at the damper, φ = Φ'(x0) q
+
+
+def blade_kinetic_energy() -> sp.Expr:
+    """Blade kinetic energy from eq. (10) integrated over the span (first line of eq. 13).
+
+    ½∫μ(v2² + v3²) dx3 with v2 = −(Ωx3 + Φq̇), v3 = −ΩΦq and the modal integrals m0 = ∫μΦ²,
+    m1 = ∫μx3Φ, m2 = ∫μx3².
+    """
+    return sp.Rational(1, 2) * m0 * (q_dot**2 + Omega**2 * q**2) + m1 * Omega * q_dot \
+        + sp.Rational(1, 2) * Omega**2 * m2
+
+
+def roller_position() -> tuple[sp.Expr, sp.Expr]:
+    """Position (X2, X3) of the equivalent pendulum mass in the fixed frame (eq. 11), X3 vertical (m)."""
+    X2 = -x0 * sp.sin(Psi) - a * q * sp.cos(Psi) - Re * sp.sin(Psi + phi + theta)
+    X3 = x0 * sp.cos(Psi) - a * q * sp.sin(Psi) + Re * sp.cos(Psi + phi + theta)
+    return X2, X3
+
+
+@cache
+def roller_kinetic_energy() -> sp.Expr:
+    """½ me (V2² + V3²), the velocity being the time derivative of eq. (11) (eqs. 7–8, 12).
+
+    The equivalent mass me carries the roller's rotary inertia (eq. 8), so it enters T only.
+    """
+    V2, V3 = (time_derivative(X, (q, theta), (q_dot, theta_dot), t) for X in roller_position())
+    # trigsimp folds sin²Ψ + cos²Ψ = 1, leaving eq. (13)'s compact form for Lagrange's equations: the
+    # derived f is then ~4x smaller (~5 s once; unchanged models are not re-derived, see derive --check).
+    return sp.Rational(1, 2) * me * sp.trigsimp(sp.expand(V2**2 + V3**2))
+
+
+def friction_sign(rate: sp.Expr, smooth: bool) -> sp.Expr:
+    """sign(θ̇) of eq. (18), exact or smoothed as tanh(θ̇/ε)."""
+    return sp.tanh(rate / eps) if smooth else sp.sign(rate)
+
+
+def normal_force() -> sp.Expr:
+    """Normal force of the track on the roller, centrifugal part dominant (eq. 17), N."""
+    return m * Re * theta_dot**2 + m * x0 * Omega**2 * sp.cos(phi + theta)
+
+
+def blade_roller_system(smooth: bool) -> LagrangianSystem:
+    """The 2-DOF system: T (eq. 13), U (eq. 14), F_q and F_θ (eq. 20, the reaction f_r of eq. 19 neglected)."""
+    _, X3 = roller_position()
+    T = blade_kinetic_energy() + roller_kinetic_energy()
+    U = m * g * X3 + sp.Rational(1, 2) * k0 * q**2  # eq. (14): physical mass m in the potential
+    F_q = f0 - c0 * q_dot  # eq. (20)
+    F_theta = -mu * Re * normal_force() * friction_sign(theta_dot, smooth)  # eqs. (18), (20)
+    return LagrangianSystem(
+        name="blade_roller",
+        t=t,
+        q=(q, theta),
+        qd=(q_dot, theta_dot),
+        T=T,
+        U=U,
+        Q=(F_q, F_theta),
+        params=(m0, m1, m2, k0, c0, me, m, Re, a, b, x0, mu, Omega, g, eps),
+        inputs=(f0,),
+    )
+
+
+def blade_system() -> LagrangianSystem:
+    """The blade alone: eq. (13) first line, eq. (14) with m = 0, F_q of eq. (20)."""
+    return LagrangianSystem(
+        name="blade",
+        t=t,
+        q=(q,),
+        qd=(q_dot,),
+        T=blade_kinetic_energy(),
+        U=sp.Rational(1, 2) * k0 * q**2,
+        Q=(f0 - c0 * q_dot,),
+        params=(m0, m1, m2, k0, c0, Omega),
+        inputs=(f0,),
+    )
+
+
+_Q = Quantity(q, "m", "edgewise tip displacement of blade 1, positive along -x2")
+_QD = Quantity(q_dot, "m/s", "rate of q")
+_THETA = Quantity(theta, "rad", "roller angle, clockwise from the deformed blade axis (0 = radially outward)")
+_THETAD = Quantity(theta_dot, "rad/s", "rate of theta")
+_F0 = Quantity(f0, "N", "edgewise modal load on the blade (turbulence, gravity, aerodynamic damping)")
+_T = Quantity(t, "s", "time; azimuth of blade 1 is Omega*t")
+_PARAMS = {
+    "m0": Quantity(m0, "kg", "modal mass of the 1st edgewise mode, Phi(L) = 1"),
+    "k0": Quantity(k0, "N/m", "modal stiffness incl. centrifugal stiffening (eq. 15)"),
+    "c0": Quantity(c0, "N s/m", "modal viscous damping, 2 zeta0 m0 omega0"),
+    "me": Quantity(me, "kg", "equivalent pendulum mass of the roller (eq. 8)"),
+    "m": Quantity(m, "kg", "physical roller mass"),
+    "Re": Quantity(Re, "m", "equivalent pendulum length R - r (eq. 8)"),
+    "a": Quantity(a, "-", "mode shape at the damper, Phi(x0)"),
+    "b": Quantity(b, "1/m", "mode slope at the damper, Phi'(x0)"),
+    "x0": Quantity(x0, "m", "damper radius from the rotation axis (hub centre)"),
+    "mu": Quantity(mu, "-", "rolling-friction coefficient"),
+    "Omega": Quantity(Omega, "rad/s", "rotor speed, constant"),
+    "g": Quantity(g, "m/s^2", "acceleration of gravity"),
+    "eps": Quantity(eps, "rad/s", "smoothing rate of tanh(theta_dot/eps); used by *_smooth functions only"),
+}
+
+
+def models() -> list[ModelSpec]:
+    """The models this module defines, ready for `derive.emit`."""
+    blade_roller = ModelSpec(
+        name="blade_roller",
+        description="Rotating blade with roller damper, 2-DOF (Zhang et al. 2014, eqs. 10-22)",
+        source=SOURCE,
+        variants={"": blade_roller_system(smooth=False), "smooth": blade_roller_system(smooth=True)},
+        states=(_Q, _THETA, _QD, _THETAD),
+        inputs=(_F0,),
+        time=_T,
+        params=tuple(_PARAMS[k] for k in
+                     ("m0", "k0", "c0", "me", "m", "Re", "a", "b", "x0", "mu", "Omega", "g", "eps")),
+        options={"friction": {"": "sign(theta_dot)", "smooth": "tanh(theta_dot/eps)"},
+                 "eps_default": EPS_DEFAULT},
+    )
+    blade = ModelSpec(
+        name="blade",
+        description="Rotating blade, 1st edgewise mode only, no damper (Zhang et al. 2014, eqs. 13-14, 20)",
+        source=SOURCE,
+        variants={"": blade_system()},
+        states=(_Q, _QD),
+        inputs=(_F0,),
+        time=_T,
+        params=tuple(_PARAMS[k] for k in ("m0", "k0", "c0", "Omega")),
+    )
+    return [blade_roller, blade]

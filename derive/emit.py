@@ -1,0 +1,284 @@
+"""SymPy → CasADi: translate the equations of motion, build named Functions, write the artefacts.
+
+For every model the emitter writes, into ``generated/``:
+
+* ``{model}.casadi``: the CasADi Functions, serialized together (`casadi.FileSerializer`, read back
+  with `casadi.FileDeserializer` or `rollersim.artefacts.load_model`);
+* ``{model}.c`` / ``{model}.h``: CasADi's C code of the same Functions, host flavour (double, long long);
+* ``{model}.json``: the manifest (see `rollersim.manifest`).
+
+Functions, for each variant ``v`` (``""`` or e.g. ``"smooth"``, which suffixes ``_v``):
+
+* ``{model}_xdot{_v}(x, u, t, p) -> xdot``: the first-order ODE ẋ = [q̇; M⁻¹f], M solved numerically
+  (`casadi.solve`) inside the function, never inverted symbolically;
+* ``{model}_f{_v}(x, u, t, p) -> f`` and ``{model}_M(x, t, p) -> M`` (M is the same for all variants);
+* ``{model}_energy(x, t, p) -> (T, U, h)``: energies and the Jacobi integral h = Σq̇∂L/∂q̇ − L.
+
+`u` is named after the model's input when it has one (``f0``). Everything is deterministic: symbols come
+from the model's explicit argument lists, never from `free_symbols`, so that artefacts are byte-identical
+whatever PYTHONHASHSEED is.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import casadi as ca
+import sympy as sp
+
+from derive.lagrange import EquationsOfMotion, equations_of_motion, jacobi_integral
+from derive.spec import ModelSpec
+from rollersim import manifest
+
+#: Sources every model's artefacts depend on, besides the model module itself.
+ENGINE_SOURCES = ("derive/lagrange.py", "derive/spec.py", "derive/emit.py")
+
+_UNARY: dict[type, Callable[[ca.SX], ca.SX]] = {
+    sp.sin: ca.sin,
+    sp.cos: ca.cos,
+    sp.tan: ca.tan,
+    sp.asin: ca.asin,
+    sp.acos: ca.acos,
+    sp.atan: ca.atan,
+    sp.sinh: ca.sinh,
+    sp.cosh: ca.cosh,
+    sp.tanh: ca.tanh,
+    sp.exp: ca.exp,
+    sp.log: ca.log,
+    sp.Abs: ca.fabs,
+    sp.sign: ca.sign,
+}
+
+
+class Translator:
+    """Expression-tree translation of SymPy expressions into CasADi SX (no string evaluation).
+
+    Parameters
+    ----------
+    symbols : dict of sympy.Symbol to casadi.SX
+        The leaves: every symbol an expression may contain.
+    """
+
+    def __init__(self, symbols: dict[sp.Symbol, ca.SX]):
+        self._memo: dict[sp.Basic, ca.SX] = dict(symbols)
+
+    def __call__(self, expr: sp.Basic) -> ca.SX:
+        """Translate one expression; shared subtrees are translated once."""
+        try:
+            return self._memo[expr]
+        except KeyError:
+            pass
+        out = self._translate(expr)
+        self._memo[expr] = out
+        return out
+
+    def _translate(self, e: sp.Basic) -> ca.SX:
+        if isinstance(e, sp.Symbol):
+            raise KeyError(f"symbol {e} is not an argument of the generated function")
+        if e.is_Number:
+            return ca.SX(float(e))
+        if isinstance(e, sp.Add):
+            out = self(e.args[0])
+            for arg in e.args[1:]:
+                out = out + self(arg)
+            return out
+        if isinstance(e, sp.Mul):
+            out = self(e.args[0])
+            for arg in e.args[1:]:
+                out = out * self(arg)
+            return out
+        if isinstance(e, sp.Pow):
+            return self._pow(e)
+        if isinstance(e, sp.atan2):
+            return ca.atan2(self(e.args[0]), self(e.args[1]))
+        if isinstance(e, sp.Piecewise):
+            return self._piecewise(e)
+        if isinstance(e, (sp.Min, sp.Max)):
+            op = ca.fmin if isinstance(e, sp.Min) else ca.fmax
+            out = self(e.args[0])
+            for arg in e.args[1:]:
+                out = op(out, self(arg))
+            return out
+        if isinstance(e, sp.Function) and type(e) in _UNARY:
+            return _UNARY[type(e)](self(e.args[0]))
+        if isinstance(e, sp.Rel):
+            return self._relational(e)
+        raise NotImplementedError(f"no CasADi translation for {type(e).__name__}: {e}")
+
+    def _pow(self, e: sp.Pow) -> ca.SX:
+        base, expo = self(e.base), e.exp
+        if expo == sp.Rational(1, 2):
+            return ca.sqrt(base)
+        if expo == -sp.Rational(1, 2):
+            return 1 / ca.sqrt(base)
+        if expo == -1:
+            return 1 / base
+        if expo.is_Integer and expo > 0:
+            return base ** int(expo)  # CasADi emits sq() for 2, constpow otherwise
+        if expo.is_Integer:
+            return 1 / base ** int(-expo)
+        return ca.power(base, self(expo))
+
+    def _piecewise(self, e: sp.Piecewise) -> ca.SX:
+        *branches, (last, last_cond) = e.args
+        if last_cond != sp.true:
+            raise NotImplementedError(f"Piecewise without a final True branch: {e}")
+        out = self(last)
+        for value, cond in reversed(branches):
+            out = ca.if_else(self(cond), self(value), out)
+        return out
+
+    def _relational(self, e: sp.Rel) -> ca.SX:
+        lhs, rhs = self(e.lhs), self(e.rhs)
+        ops = {sp.StrictLessThan: ca.lt, sp.LessThan: ca.le, sp.StrictGreaterThan: ca.gt,
+               sp.GreaterThan: ca.ge, sp.Eq: ca.eq, sp.Ne: ca.ne}
+        return ops[type(e)](lhs, rhs)
+
+
+def translate(exprs: list[sp.Expr], symbols: dict[sp.Symbol, ca.SX]) -> list[ca.SX]:
+    """Translate expressions after SymPy's common-subexpression elimination.
+
+    CSE runs on all expressions together, so that a subexpression shared between M and f is computed once.
+    """
+    temps = sp.numbered_symbols("_cse")
+    replacements, reduced = sp.cse(exprs, symbols=temps, order="canonical")
+    tr = Translator(symbols)
+    for sym, sub in replacements:
+        tr._memo[sym] = tr(sub)
+    return [tr(e) for e in reduced]
+
+
+def _matrix(exprs: list[ca.SX], rows: int, cols: int) -> ca.SX:
+    """Row-major list → CasADi dense matrix."""
+    return ca.vertcat(*[ca.horzcat(*exprs[i * cols:(i + 1) * cols]) for i in range(rows)])
+
+
+def build_functions(spec: ModelSpec) -> list[ca.Function]:
+    """The model's CasADi Functions (see module docstring), in a fixed order."""
+    sys0 = spec.default
+    n = len(sys0.q)
+    nx, nu, npar = len(spec.states), len(spec.inputs), len(spec.params)
+    x = ca.SX.sym("x", nx)
+    u = ca.SX.sym(spec.inputs[0].name if nu == 1 else "u", nu)
+    t = ca.SX.sym(spec.time.name)
+    p = ca.SX.sym("p", npar)
+    u_name = u.name() if nu == 1 else "u"
+
+    leaves = {s.symbol: x[i] for i, s in enumerate(spec.states)}
+    leaves |= {s.symbol: u[i] for i, s in enumerate(spec.inputs)}
+    leaves |= {spec.time.symbol: t} | {s.symbol: p[i] for i, s in enumerate(spec.params)}
+    vector = {s.symbol for s in spec.params}
+    state_syms = [s.symbol for s in spec.states]
+    if state_syms != [*sys0.q, *sys0.qd]:
+        raise ValueError(f"{spec.name}: states must be q then qd of the system, in order")
+
+    functions = []
+    for variant, system in spec.variants.items():
+        suffix = f"_{variant}" if variant else ""
+        eom: EquationsOfMotion = equations_of_motion(system)
+        used = set().union(*(e.free_symbols for e in (*eom.M, *eom.f)))
+        inert = {s for s in system.params if s not in vector}
+        if used & inert:
+            names = ", ".join(sorted(str(s) for s in used & inert))
+            raise ValueError(f"{spec.name}: M or f depend on {names}, which are not in the parameter vector")
+        Mf = translate([*eom.M, *eom.f], leaves)
+        M = _matrix(Mf[: n * n], n, n)
+        f = ca.vertcat(*Mf[n * n:])
+        xdot = ca.cse(ca.vertcat(x[n:], ca.solve(M, f)))
+        functions.append(ca.Function(f"{spec.name}_xdot{suffix}", [x, u, t, p], [xdot],
+                                     ["x", u_name, "t", "p"], ["xdot"]))
+        functions.append(ca.Function(f"{spec.name}_f{suffix}", [x, u, t, p], [ca.cse(f)],
+                                     ["x", u_name, "t", "p"], ["f"]))
+        if not variant:
+            functions.append(ca.Function(f"{spec.name}_M", [x, t, p], [ca.cse(M)], ["x", "t", "p"], ["M"]))
+            zero = {s: 0 for s in sorted(inert, key=str)}
+            energies = [e.subs(zero) for e in (system.T, system.U, jacobi_integral(system))]
+            T, U, h = (ca.cse(e) for e in translate(energies, leaves))
+            functions.append(ca.Function(f"{spec.name}_energy", [x, t, p], [T, U, h],
+                                         ["x", "t", "p"], ["T", "U", "h"]))
+    return functions
+
+
+def _describe(spec: ModelSpec, functions: list[ca.Function]) -> dict:
+    """The manifest's description of arguments and functions (names, units, order, op counts)."""
+    def quantities(qs):
+        return [{"name": s.name, "unit": s.unit, "description": s.description} for s in qs]
+
+    return {
+        "model": spec.name,
+        "description": spec.description,
+        "states": quantities(spec.states),
+        "inputs": quantities(spec.inputs),
+        "time": quantities([spec.time])[0],
+        "parameters": quantities(spec.params),
+        "variants": list(spec.variants),
+        "functions": {
+            fn.name(): {
+                "inputs": [fn.name_in(i) for i in range(fn.n_in())],
+                "outputs": [fn.name_out(i) for i in range(fn.n_out())],
+                "n_instructions": int(fn.n_instructions()),
+            }
+            for fn in functions
+        },
+    }
+
+
+def _header_comment(spec: ModelSpec, functions: list[ca.Function]) -> str:
+    """A C comment stating every function's argument order and units, for readers of the .c/.h."""
+    lines = [f"/* {spec.name}: {spec.description}", " * Generated by `rollersim derive` from "
+             f"{spec.source}; do not edit.", " *"]
+    lines.append(" * x  = [" + ", ".join(f"{s.name} ({s.unit})" for s in spec.states) + "]")
+    lines.append(" * " + ", ".join(f"{s.name} ({s.unit})" for s in spec.inputs) + f"; t ({spec.time.unit})")
+    lines.append(" * p  = [" + ", ".join(f"{s.name} ({s.unit})" for s in spec.params) + "]")
+    lines.extend(
+        f" * {fn.name()}(" + ", ".join(fn.name_in(i) for i in range(fn.n_in())) + ") -> "
+        + ", ".join(fn.name_out(i) for i in range(fn.n_out())) for fn in functions
+    )
+    lines.append(" */\n")
+    return "\n".join(lines)
+
+
+def emit(spec: ModelSpec, root: Path, out_dir: Path | None = None) -> dict:
+    """Derive `spec` and write its artefacts into `out_dir` (default ``root/generated``).
+
+    Files are written to a temporary folder first and moved into place only when all exist, so that an
+    interrupted run leaves no half-written artefact set. Returns the manifest.
+    """
+    root = Path(root)
+    out_dir = Path(out_dir) if out_dir is not None else root / "generated"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    functions = build_functions(spec)
+    sources = [spec.source, *ENGINE_SOURCES]
+    entries, digest = manifest.inputs_digest(root, sources, spec.options)
+
+    with tempfile.TemporaryDirectory(dir=out_dir, prefix=f".{spec.name}-") as tmp:
+        tmp = Path(tmp)
+        ser = ca.FileSerializer(str(tmp / f"{spec.name}.casadi"))
+        ser.pack(functions)
+        del ser  # the file is flushed and closed when the serializer goes
+        cg = ca.CodeGenerator(f"{spec.name}.c", {"with_header": True})
+        for fn in functions:
+            cg.add(fn)
+        cg.generate(str(tmp) + os.sep)
+        comment = _header_comment(spec, functions)
+        for ext in ("c", "h"):
+            path = tmp / f"{spec.name}.{ext}"
+            path.write_text(comment + path.read_text())
+        names = [f"{spec.name}.{ext}" for ext in ("casadi", "c", "h")]
+        data = {
+            "schema": manifest.SCHEMA,
+            "derivation": {"sources": entries, "options": spec.options, "sha256": digest},
+            "versions": {"sympy": sp.__version__, "casadi": ca.__version__,
+                         "python": ".".join(platform.python_version_tuple()[:2])},
+            "artefacts": {nm: manifest.file_sha256(tmp / nm) for nm in names},
+            **_describe(spec, functions),
+        }
+        (tmp / f"{spec.name}.json").write_text(manifest.dumps(data))
+        for nm in [*names, f"{spec.name}.json"]:
+            shutil.move(tmp / nm, out_dir / nm)
+    return data
