@@ -51,9 +51,17 @@ def blade_kinetic_energy() -> sp.Expr:
 
 
 def roller_position() -> tuple[sp.Expr, sp.Expr]:
-    """Position (X2, X3) of the equivalent pendulum mass in the fixed frame (eq. 11), X3 vertical (m)."""
-    X2 = -x0 * sp.sin(Psi) - a * q * sp.cos(Psi) - Re * sp.sin(Psi + phi + theta)
-    X3 = x0 * sp.cos(Psi) - a * q * sp.sin(Psi) + Re * sp.cos(Psi + phi + theta)
+    """Position (X2, X3) of the equivalent pendulum mass in the fixed frame (eq. 11), X3 vertical (m).
+
+    sin(Ψ + φ + θ) and cos(Ψ + φ + θ) are written by angle addition, which keeps the time-dependent
+    trigonometry apart from the state-dependent one: the generated code then needs only sincos(Ωt) and
+    sincos(bq + θ), half the transcendental calls of the compact form.
+    """
+    beta = phi + theta
+    sin_sum = sp.sin(Psi) * sp.cos(beta) + sp.cos(Psi) * sp.sin(beta)  # sin(Ψ + β)
+    cos_sum = sp.cos(Psi) * sp.cos(beta) - sp.sin(Psi) * sp.sin(beta)  # cos(Ψ + β)
+    X2 = -x0 * sp.sin(Psi) - a * q * sp.cos(Psi) - Re * sin_sum
+    X3 = x0 * sp.cos(Psi) - a * q * sp.sin(Psi) + Re * cos_sum
     return X2, X3
 
 

@@ -12,7 +12,10 @@ Functions, for each variant ``v`` (``""`` or e.g. ``"smooth"``, which suffixes `
 * ``{model}_xdot{_v}(x, u, t, p) -> xdot``: the first-order ODE ẋ = [q̇; M⁻¹f], M solved numerically
   (`casadi.solve`) inside the function, never inverted symbolically;
 * ``{model}_f{_v}(x, u, t, p) -> f`` and ``{model}_M(x, t, p) -> M`` (M is the same for all variants);
-* ``{model}_energy(x, t, p) -> (T, U, h)``: energies and the Jacobi integral h = Σq̇∂L/∂q̇ − L.
+* ``{model}_energy(x, t, p) -> (T, U, h)``: energies and the Jacobi integral h = Σq̇∂L/∂q̇ − L;
+* ``{model}_coeffs{_v}(p) -> c`` and ``{model}_xdot_coeffs{_v}(x, u, t, p, c) -> xdot``: the same ẋ with
+  its parameter-only coefficients hoisted (see `hoist`), for time loops that compute c once per run
+  (p is still read by state-dependent factors such as cos(bq + θ)).
 
 `u` is named after the model's input when it has one (``f0``). Everything is deterministic: symbols come
 from the model's explicit argument lists, never from `free_symbols`, so that artefacts are byte-identical
@@ -153,6 +156,40 @@ def translate(exprs: list[sp.Expr], symbols: dict[sp.Symbol, ca.SX]) -> list[ca.
     return [tr(e) for e in reduced]
 
 
+def hoist(exprs: list[sp.Expr], params: set[sp.Symbol]) -> tuple[list[sp.Expr], list[sp.Expr]]:
+    """Split expressions into parameter-only coefficients times state-dependent monomials.
+
+    Each expression is expanded into terms; a term's parameter-only factors form its coefficient. Equal
+    coefficients are shared. The time loop then computes the coefficients once per run instead of once per
+    RHS evaluation: for the blade–roller M and f, 26 monomials over 20 coefficients, which halves the
+    instructions of an RK4 step.
+
+    Returns
+    -------
+    coefficients : list of sympy.Expr
+        Parameter-only expressions, in order of first appearance (deterministic).
+    reduced : list of sympy.Expr
+        `exprs` rewritten in the symbols ``coef_0, coef_1, …`` standing for the coefficients.
+    """
+    index: dict[sp.Expr, sp.Symbol] = {}
+    reduced = []
+    for e in exprs:
+        groups: dict[sp.Expr, sp.Expr] = {}
+        for term in sp.Add.make_args(sp.expand(e)):
+            pc, sc = [], []
+            for factor in sp.Mul.make_args(term):
+                (pc if factor.free_symbols <= params else sc).append(factor)
+            key = sp.Mul(*sc)
+            groups[key] = groups.get(key, sp.S.Zero) + sp.Mul(*pc)
+        out = sp.S.Zero
+        for monomial, coef in groups.items():
+            if coef not in index:
+                index[coef] = sp.Symbol(f"coef_{len(index)}", real=True)
+            out += index[coef] * monomial
+        reduced.append(out)
+    return list(index), reduced
+
+
 def _matrix(exprs: list[ca.SX], rows: int, cols: int) -> ca.SX:
     """Row-major list → CasADi dense matrix."""
     return ca.vertcat(*[ca.horzcat(*exprs[i * cols:(i + 1) * cols]) for i in range(rows)])
@@ -186,12 +223,22 @@ def build_functions(spec: ModelSpec) -> list[ca.Function]:
         if used & inert:
             names = ", ".join(sorted(str(s) for s in used & inert))
             raise ValueError(f"{spec.name}: M or f depend on {names}, which are not in the parameter vector")
+        coefs, reduced = hoist([*eom.M, *eom.f], set(system.params))
+        csyms = [sp.Symbol(f"coef_{i}", real=True) for i in range(len(coefs))]
+        c = ca.SX.sym("c", len(coefs))
+        coeffs = ca.Function(f"{spec.name}_coeffs{suffix}", [p], [ca.cse(ca.vertcat(*translate(coefs, leaves)))],
+                             ["p"], ["c"])
+        Mf_c = translate(reduced, {**leaves, **dict(zip(csyms, ca.vertsplit(c), strict=True))})
+        xdot_c = ca.cse(ca.vertcat(x[n:], ca.solve(_matrix(Mf_c[: n * n], n, n), ca.vertcat(*Mf_c[n * n:]))))
+        xdot_coeffs = ca.Function(f"{spec.name}_xdot_coeffs{suffix}", [x, u, t, p, c], [xdot_c],
+                                  ["x", u_name, "t", "p", "c"], ["xdot"])
         Mf = translate([*eom.M, *eom.f], leaves)
         M = _matrix(Mf[: n * n], n, n)
         f = ca.vertcat(*Mf[n * n:])
         xdot = ca.cse(ca.vertcat(x[n:], ca.solve(M, f)))
         functions.append(ca.Function(f"{spec.name}_xdot{suffix}", [x, u, t, p], [xdot],
                                      ["x", u_name, "t", "p"], ["xdot"]))
+        functions += [coeffs, xdot_coeffs]
         functions.append(ca.Function(f"{spec.name}_f{suffix}", [x, u, t, p], [ca.cse(f)],
                                      ["x", u_name, "t", "p"], ["f"]))
         if not variant:

@@ -5,6 +5,8 @@
  * f0 (N); t (s)
  * p  = [m0 (kg), k0 (N/m), c0 (N s/m), Omega (rad/s)]
  * blade_xdot(x, f0, t, p) -> xdot
+ * blade_coeffs(p) -> c
+ * blade_xdot_coeffs(x, f0, t, p, c) -> xdot
  * blade_f(x, f0, t, p) -> f
  * blade_M(x, t, p) -> M
  * blade_energy(x, t, p) -> T, U, h
@@ -44,6 +46,8 @@ extern "C" {
 #define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
+#define casadi_f4 CASADI_PREFIX(f4)
+#define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
@@ -180,8 +184,198 @@ CASADI_SYMBOL_EXPORT int blade_xdot_work_bytes(casadi_int *sz_arg, casadi_int* s
   return 0;
 }
 
-/* blade_f:(x[2],f0,t,p[4])->(f) */
+/* blade_coeffs:(p[4])->(c[4]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1;
+  a0=arg[0]? arg[0][0] : 0;
+  if (res[0]!=0) res[0][0]=a0;
+  a1=1.;
+  if (res[0]!=0) res[0][1]=a1;
+  a1=arg[0]? arg[0][2] : 0;
+  a1=(-a1);
+  if (res[0]!=0) res[0][2]=a1;
+  a1=arg[0]? arg[0][3] : 0;
+  a1=casadi_sq(a1);
+  a0=(a0*a1);
+  a1=arg[0]? arg[0][1] : 0;
+  a0=(a0-a1);
+  if (res[0]!=0) res[0][3]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int blade_coeffs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f1(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int blade_coeffs_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void blade_coeffs_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void blade_coeffs_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void blade_coeffs_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int blade_coeffs_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int blade_coeffs_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real blade_coeffs_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* blade_coeffs_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* blade_coeffs_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "c";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* blade_coeffs_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* blade_coeffs_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int blade_coeffs_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int blade_coeffs_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* blade_xdot_coeffs:(x[2],f0,t,p[4],c[4])->(xdot[2]) */
+static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2;
+  a0=arg[0]? arg[0][1] : 0;
+  if (res[0]!=0) res[0][0]=a0;
+  a1=arg[4]? arg[4][1] : 0;
+  a2=arg[1]? arg[1][0] : 0;
+  a1=(a1*a2);
+  a2=arg[4]? arg[4][2] : 0;
+  a2=(a2*a0);
+  a1=(a1+a2);
+  a2=arg[4]? arg[4][3] : 0;
+  a0=arg[0]? arg[0][0] : 0;
+  a2=(a2*a0);
+  a1=(a1+a2);
+  a2=arg[4]? arg[4][0] : 0;
+  a1=(a1/a2);
+  if (res[0]!=0) res[0][1]=a1;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int blade_xdot_coeffs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f2(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int blade_xdot_coeffs_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void blade_xdot_coeffs_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void blade_xdot_coeffs_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void blade_xdot_coeffs_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int blade_xdot_coeffs_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int blade_xdot_coeffs_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real blade_xdot_coeffs_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* blade_xdot_coeffs_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "f0";
+    case 2: return "t";
+    case 3: return "p";
+    case 4: return "c";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* blade_xdot_coeffs_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "xdot";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* blade_xdot_coeffs_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s1;
+    case 3: return casadi_s2;
+    case 4: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* blade_xdot_coeffs_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int blade_xdot_coeffs_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int blade_xdot_coeffs_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* blade_f:(x[2],f0,t,p[4])->(f) */
+static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2;
   a0=arg[1]? arg[1][0] : 0;
   a1=arg[3]? arg[3][2] : 0;
@@ -203,7 +397,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int blade_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f1(arg, res, iw, w, mem);
+  return casadi_f3(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int blade_f_checkout(void) {
@@ -280,7 +474,7 @@ CASADI_SYMBOL_EXPORT int blade_f_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
 }
 
 /* blade_M:(x[2],t,p[4])->(M) */
-static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0;
   a0=arg[2]? arg[2][0] : 0;
   if (res[0]!=0) res[0][0]=a0;
@@ -288,7 +482,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int blade_M(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f2(arg, res, iw, w, mem);
+  return casadi_f4(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int blade_M_checkout(void) {
@@ -363,7 +557,7 @@ CASADI_SYMBOL_EXPORT int blade_M_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
 }
 
 /* blade_energy:(x[2],t,p[4])->(T,U,h) */
-static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
   a0=5.0000000000000000e-01;
   a1=arg[2]? arg[2][0] : 0;
@@ -390,7 +584,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int blade_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f3(arg, res, iw, w, mem);
+  return casadi_f5(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int blade_energy_checkout(void) {

@@ -5,6 +5,8 @@
  * f0 (N); t (s)
  * p  = [m0 (kg), k0 (N/m), c0 (N s/m), Omega (rad/s)]
  * blade_xdot(x, f0, t, p) -> xdot
+ * blade_coeffs(p) -> c
+ * blade_xdot_coeffs(x, f0, t, p, c) -> xdot
  * blade_f(x, f0, t, p) -> f
  * blade_M(x, t, p) -> M
  * blade_energy(x, t, p) -> T, U, h
@@ -46,6 +48,42 @@ int blade_xdot_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz
 #define blade_xdot_SZ_RES 1
 #define blade_xdot_SZ_IW 0
 #define blade_xdot_SZ_W 0
+int blade_coeffs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int blade_coeffs_checkout(void);
+void blade_coeffs_release(int mem);
+void blade_coeffs_incref(void);
+void blade_coeffs_decref(void);
+casadi_int blade_coeffs_n_in(void);
+casadi_int blade_coeffs_n_out(void);
+casadi_real blade_coeffs_default_in(casadi_int i);
+const char* blade_coeffs_name_in(casadi_int i);
+const char* blade_coeffs_name_out(casadi_int i);
+const casadi_int* blade_coeffs_sparsity_in(casadi_int i);
+const casadi_int* blade_coeffs_sparsity_out(casadi_int i);
+int blade_coeffs_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int blade_coeffs_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define blade_coeffs_SZ_ARG 1
+#define blade_coeffs_SZ_RES 1
+#define blade_coeffs_SZ_IW 0
+#define blade_coeffs_SZ_W 0
+int blade_xdot_coeffs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int blade_xdot_coeffs_checkout(void);
+void blade_xdot_coeffs_release(int mem);
+void blade_xdot_coeffs_incref(void);
+void blade_xdot_coeffs_decref(void);
+casadi_int blade_xdot_coeffs_n_in(void);
+casadi_int blade_xdot_coeffs_n_out(void);
+casadi_real blade_xdot_coeffs_default_in(casadi_int i);
+const char* blade_xdot_coeffs_name_in(casadi_int i);
+const char* blade_xdot_coeffs_name_out(casadi_int i);
+const casadi_int* blade_xdot_coeffs_sparsity_in(casadi_int i);
+const casadi_int* blade_xdot_coeffs_sparsity_out(casadi_int i);
+int blade_xdot_coeffs_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int blade_xdot_coeffs_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define blade_xdot_coeffs_SZ_ARG 5
+#define blade_xdot_coeffs_SZ_RES 1
+#define blade_xdot_coeffs_SZ_IW 0
+#define blade_xdot_coeffs_SZ_W 0
 int blade_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int blade_f_checkout(void);
 void blade_f_release(int mem);

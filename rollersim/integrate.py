@@ -1,0 +1,139 @@
+"""Fixed-step RK4 (the paper's method, Section 4) over a whole load record inside CasADi.
+
+One Python→CasADi call costs ~25 µs whatever the work, so the time loop runs inside one compiled
+Function: an RK4 step built from the generated ``{model}_xdot`` and repeated by `Function.mapaccum`
+over a chunk of `CHUNK` steps. A record is run chunk by chunk (a 600-s run at dt = 0.01 is 30 calls),
+the last chunk padded with zero load and its surplus steps dropped; one compiled library thus serves
+every record length.
+
+The load is sampled at the step instants t_k = t0 + k dt; RK4's mid-step load is the mean of f_k and
+f_{k+1} (linear interpolation between samples).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+
+import casadi as ca
+import numpy as np
+
+from rollersim.artefacts import CFunction, Model, compile_library
+
+CHUNK = 2048
+
+
+def rk4_step(xdot: ca.Function) -> ca.Function:
+    """One RK4 step ``step(x, f_a, f_b, t, dt, p, c) -> x_next`` of ẋ = xdot(x, u, t, p, c).
+
+    `xdot` is a generated ``{model}_xdot_coeffs`` (c: the hoisted parameter coefficients); `f_a` and
+    `f_b` are the input at t and t + dt. Built in SX so that the four RHS evaluations are inlined into
+    one flat instruction list, then CSE'd (stages 2 and 3 share t + dt/2).
+    """
+    nx, nu, npar, nc = (xdot.size1_in(i) for i in (0, 1, 3, 4))
+    x = ca.SX.sym("x", nx)
+    fa, fb = ca.SX.sym("f_a", nu), ca.SX.sym("f_b", nu)
+    t, dt, p, c = ca.SX.sym("t"), ca.SX.sym("dt"), ca.SX.sym("p", npar), ca.SX.sym("c", nc)
+    fm = 0.5 * (fa + fb)
+    k1 = xdot(x, fa, t, p, c)
+    k2 = xdot(x + 0.5 * dt * k1, fm, t + 0.5 * dt, p, c)
+    k3 = xdot(x + 0.5 * dt * k2, fm, t + 0.5 * dt, p, c)
+    k4 = xdot(x + dt * k3, fb, t + dt, p, c)
+    x_next = ca.cse(x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
+    return ca.Function(f"{xdot.name()}_rk4", [x, fa, fb, t, dt, p, c], [x_next],
+                       ["x", "f_a", "f_b", "t", "dt", "p", "c"], ["x_next"])
+
+
+def rk4_chunk(xdot: ca.Function, coeffs: ca.Function, n_steps: int = CHUNK) -> ca.Function:
+    """``chunk(x0, F, t0, dt, p) -> X``: `n_steps` RK4 steps from t0.
+
+    F is nu × (n_steps + 1), the load at t0 + k dt for k = 0 … n_steps; X is nx × n_steps, the state
+    after each step. The coefficients c = coeffs(p) are computed once per chunk. Step k starts at
+    t0 + k dt, k counted exactly in the accumulator (a running sum t += dt would drift by ~1e-12 s
+    over a 600-s record).
+    """
+    step = rk4_step(xdot)
+    nx, nu, npar, nc = (xdot.size1_in(i) for i in (0, 1, 3, 4))
+    xa, fa, fb = ca.SX.sym("xa", nx + 1), ca.SX.sym("f_a", nu), ca.SX.sym("f_b", nu)
+    t0, dt, p, c = ca.SX.sym("t0"), ca.SX.sym("dt"), ca.SX.sym("p", npar), ca.SX.sym("c", nc)
+    k = xa[nx]
+    counted = ca.Function("counted", [xa, fa, fb, t0, dt, p, c],
+                          [ca.vertcat(step(xa[:nx], fa, fb, t0 + k * dt, dt, p, c), k + 1)])
+    x0 = ca.MX.sym("x0", nx)
+    F = ca.MX.sym("F", nu, n_steps + 1)
+    T0, DT, P = ca.MX.sym("t0"), ca.MX.sym("dt"), ca.MX.sym("p", npar)
+    acc = counted.mapaccum("acc", n_steps)
+    Xa = acc(ca.vertcat(x0, 0), F[:, :-1], F[:, 1:], *(ca.repmat(v, 1, n_steps) for v in (T0, DT, P, coeffs(P))))
+    return ca.Function(f"{xdot.name()}_rk4_chunk{n_steps}", [x0, F, T0, DT, P], [Xa[:nx, :]],
+                       ["x0", "F", "t0", "dt", "p"], ["X"])
+
+
+@functools.cache
+def _chunk_function(model: Model, variant: str, backend: str) -> tuple[ca.Function | CFunction, str]:
+    fn = rk4_chunk(model.function("xdot_coeffs", variant), model.function("coeffs", variant))
+    if backend == "compiled":
+        lib = compile_library(fn)
+        if lib is not None:
+            return CFunction(lib, fn.name()), "compiled"
+    return fn, "vm"
+
+
+def run_rk4(
+    model: Model,
+    variant: str,
+    x0: np.ndarray,
+    load: np.ndarray,
+    t0: float,
+    dt: float,
+    p: np.ndarray,
+    *,
+    backend: str = "compiled",
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[np.ndarray, str]:
+    """Integrate over the whole record `load` (nu × (n+1), or length n+1 for one input).
+
+    Parameters
+    ----------
+    backend : {"compiled", "vm"}
+        ``"compiled"`` runs C from the hash-keyed cache (falling back to the VM with a warning when no
+        compiler works); ``"vm"`` runs CasADi's virtual machine.
+
+    Returns
+    -------
+    X : ndarray, shape (nx, n + 1)
+        States at t0, t0 + dt, …, the first column being `x0`.
+    backend : str
+        The path that actually ran.
+    """
+    if backend not in ("compiled", "vm"):
+        raise ValueError(f"backend = {backend!r}; allowed: 'compiled', 'vm'")
+    F = np.atleast_2d(np.asarray(load, dtype=float))
+    nu, n = F.shape[0], F.shape[1] - 1
+    fn, used = _chunk_function(model, variant, backend)
+    nx = len(x0)
+    n_chunks = -(-n // CHUNK)
+    # Row-major (steps × channels) buffers are CasADi's column-major (channels × steps): a chunk reads and
+    # writes them in place. Padding to whole chunks keeps the surplus steps of the last one in bounds.
+    Fp = np.zeros((n_chunks * CHUNK + 1, nu))
+    Fp[: n + 1] = F.T
+    Xt = np.empty((n_chunks * CHUNK + 1, nx))
+    Xt[0] = x0
+    p = np.ascontiguousarray(p, dtype=float)
+    dt_arr = np.array([dt])
+    for c in range(n_chunks):
+        k = c * CHUNK
+        tc = np.array([t0 + k * dt])
+        if used == "compiled":
+            row = Xt.strides[0]
+            fn([Xt.ctypes.data + k * row, Fp.ctypes.data + k * Fp.strides[0], tc, dt_arr, p],
+               [Xt.ctypes.data + (k + 1) * row])
+        else:
+            Xt[k + 1: k + 1 + CHUNK] = np.asarray(fn(Xt[k], Fp[k: k + CHUNK + 1].T, tc, dt, p)).T
+        last = min(k + CHUNK, n)
+        if not np.all(np.isfinite(Xt[last])):
+            bad = k + 1 + int(np.argmax(~np.all(np.isfinite(Xt[k + 1: last + 1]), axis=1)))
+            raise FloatingPointError(f"the simulation diverged at t = {t0 + bad * dt:g} s "
+                                     f"(non-finite state); reduce dt (now {dt:g} s)")
+        if progress is not None:
+            progress(c + 1, n_chunks)
+    return Xt[: n + 1].T.copy(), used
