@@ -1,0 +1,49 @@
+"""NumPy callables of a model's M and f by SymPy `lambdify`: the independent reference backend.
+
+Used to cross-check the CasADi VM and the generated C, and as the scipy `solve_ivp` baseline of
+`rollersim bench sim2dof`. Arguments follow the generated functions exactly: (x, u, t, p) in manifest order.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import sympy as sp
+
+from derive.lagrange import equations_of_motion
+from derive.spec import ModelSpec
+
+
+def lambdified(spec: ModelSpec, variant: str = "") -> tuple[Callable, Callable]:
+    """``M(x, t, p)`` and ``f(x, u, t, p)`` of a model variant as NumPy functions (dense arrays)."""
+    system = spec.variants[variant]
+    eom = equations_of_motion(system)
+    vector = {s.symbol for s in spec.params}
+    inert = {s: 0 for s in system.params if s not in vector}
+    xs = [s.symbol for s in spec.states]
+    us = [s.symbol for s in spec.inputs]
+    ps = [s.symbol for s in spec.params]
+    t = spec.time.symbol
+    M = sp.lambdify((xs, t, ps), eom.M.subs(inert), modules="numpy", cse=True)
+    f = sp.lambdify((xs, us, t, ps), eom.f.subs(inert), modules="numpy", cse=True)
+
+    def M_fn(x, tt, p):
+        return np.asarray(M(x, tt, p), dtype=float)
+
+    def f_fn(x, u, tt, p):
+        return np.asarray(f(x, u, tt, p), dtype=float).ravel()
+
+    return M_fn, f_fn
+
+
+def xdot(spec: ModelSpec, variant: str = "") -> Callable:
+    """``xdot(x, u, t, p)`` = [q̇; M⁻¹ f] with M solved by `numpy.linalg.solve`."""
+    M_fn, f_fn = lambdified(spec, variant)
+    n = len(spec.default.q)
+
+    def rhs(x, u, tt, p):
+        x = np.asarray(x, dtype=float)
+        return np.concatenate([x[n:], np.linalg.solve(M_fn(x, tt, p), f_fn(x, u, tt, p))])
+
+    return rhs

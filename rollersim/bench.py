@@ -1,0 +1,72 @@
+"""Benchmarks: figures measured side by side in one run (``rollersim bench …``), never timed tests."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+from rollersim import params
+from rollersim.loads import synthetic_load
+from rollersim.simulate import simulate
+
+#: Target of issue 2: one 600-s run at dt = 0.01 by the compiled path, on one core.
+TARGET_SIM2DOF_S = 15e-3
+
+
+def _best(fn, repeat: int) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def sim2dof(t_end: float = 600.0, dt: float = 0.01, repeat: int = 5, out=print) -> dict[str, float]:
+    """Time the Fig. 11 case by the compiled path, CasADi's VM and scipy `solve_ivp` on lambdified SymPy.
+
+    The compiled and VM paths are best-of-`repeat` wall times of `simulate` (after a warm-up run that
+    compiles or loads the cache); `solve_ivp` (RK45, rtol 1e-6, atol 1e-9, max_step = dt so that it sees
+    every load sample) runs once on the same equations lambdified from `derive/`. Returns the times (s).
+    """
+    from scipy.integrate import solve_ivp  # noqa: PLC0415
+
+    from derive import blade_roller  # noqa: PLC0415  (the SymPy baseline needs the derivation)
+    from derive.lambdified import xdot  # noqa: PLC0415
+
+    blade = params.paper()
+    damper = params.RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031)
+    load = synthetic_load(t_end, dt, omega0=blade.omega0, Omega=blade.Omega, seed=0)
+    n = round(t_end / dt)
+    res = {}
+    for backend in ("compiled", "vm"):
+        ref = simulate(blade, damper, load, backend=backend)
+        if ref.backend != backend:
+            out(f"warning: {backend} path unavailable, ran {ref.backend}")
+        res[backend] = _best(lambda b=backend: simulate(blade, damper, load, backend=b), repeat)
+
+    spec = next(s for s in blade_roller.models() if s.name == "blade_roller")
+    rhs = xdot(spec)
+    values = params.parameter_values(blade, damper, 1e-3)
+    p = np.array([values[s.name] for s in spec.params])
+    t0 = time.perf_counter()
+    sol = solve_ivp(lambda t, x: rhs(x, [np.interp(t, load.t, load.f0)], t, p), (0.0, t_end), np.zeros(4),
+                    method="RK45", rtol=1e-6, atol=1e-9, max_step=dt, t_eval=load.t)
+    res["solve_ivp"] = time.perf_counter() - t0
+    q_ivp = sol.y[0]
+    q_c = simulate(blade, damper, load).q
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    out(f"sim2dof: blade_roller, {t_end:g} s at dt = {dt:g} ({n} RK4 steps), machine cores: {cores}")
+    out(f"{'path':<34}{'wall time':>12}{'per step':>12}{'vs compiled':>14}")
+    names = {"compiled": "compiled C (cache, one call/chunk)", "vm": "CasADi VM",
+             "solve_ivp": f"solve_ivp RK45 on lambdify ({sol.t.size} pts)"}
+    for k, v in res.items():
+        out(f"{names[k]:<34}{1e3 * v:>10.2f} ms{1e6 * v / n:>9.3f} us{v / res['compiled']:>13.1f}x")
+    verdict = "met" if res["compiled"] <= TARGET_SIM2DOF_S else "NOT met"
+    out(f"target: compiled <= {1e3 * TARGET_SIM2DOF_S:g} ms per run: {verdict}")
+    out(f"max |q_compiled - q_solve_ivp| = {np.max(np.abs(q_c - q_ivp)):.3e} m "
+        f"(std q = {np.std(q_c):.4f} m; RK45 tolerance and the load interpolation differ)")
+    return res

@@ -1,0 +1,641 @@
+"""Export a generated model as a self-contained C99 package for embedded targets (``rollersim export-c``).
+
+An export holds, for any model of ``generated/`` (everything is read from its manifest):
+
+* ``{model}_model.c/.h``: the CasADi Functions ``{model}_coeffs`` and ``{model}_xdot_coeffs`` generated
+  afresh as C in the *embedded flavour* (``casadi_int`` as ``int``, ``casadi_real`` as ``double`` or
+  ``float``). The host flavour in ``generated/`` is what the Python runtime compiles and loads; a float
+  build does not load in a stock CasADi, so the two are never mixed.
+* ``{model}.h/.c``: the project's API: a parameter struct with the manifest's names and units, the range
+  checks of `rollersim.params.PARAMETER_RULES` returning a status that names the field, and a fixed-step
+  RK4 stepper and simulate loop that replicate `rollersim.integrate` operation by operation.
+* ``main.c`` (``{model}_sim PARAMS.csv LOAD.csv > TRAJ.csv``), a Makefile, a CMakeLists.txt, a README.
+* ``export.json``: what the export was made from (the model manifest's hashes, precision, CasADi
+  version, the exporter's own hash) and the sha256 of every file, for `check_export`.
+
+``{model}_coeffs`` runs once at init and ``{model}_xdot_coeffs`` at each RK4 stage, rather than
+``{model}_xdot``: these are the functions the Python runtime's compiled path integrates, so the exported
+C performs the same arithmetic (agreement to rounding) and skips the parameter-only subexpressions at
+every stage (104 instead of 203 operations per stage for blade_roller).
+
+An export is written into a temporary folder beside its target and renamed into place: a reader sees
+the old export or the new one, never a mixture.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import os
+import re
+import secrets
+import shlex
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from rollersim import manifest
+from rollersim.artefacts import Model, StaleArtefactError, generated_dir, load_model, verify
+from rollersim.integrate import run_rk4
+from rollersim.params import PARAMETER_RULES, RollerDamper, paper, parameter_values
+from rollersim.validation import InputError
+
+TEMPLATES = Path(__file__).with_name("c_templates")
+#: The build flags of the issue, used by the exported Makefile, the tests and the benchmark. No
+#: -Wno-*: the one warning CasADi's code trips is silenced inside that file (see `_CASADI_PREAMBLE`).
+CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2")
+EXPORT_MANIFEST = "export.json"
+SCHEMA = 1
+PRECISIONS = ("double", "float")
+#: Significant digits that round-trip a value through text (the TRAJ.csv columns).
+_DIGITS = {"double": 17, "float": 9}
+#: The range of the time step, as everywhere on the Python side (`rollersim.loads`, `rollersim.simulate`).
+DT_RULE = (0.0, math.inf, True, False)
+
+_CASADI_PREAMBLE = """\
+/* {model}_model.c: CasADi {version} code of {functions}, embedded flavour
+ * (casadi_real {real}, casadi_int int), exported by `rollersim export-c`; do not edit.
+ *
+ * CasADi's entry points share one calling convention, f(arg, res, iw, w, mem), whether or not a
+ * function uses iw, w and mem: -Wextra's unused-parameter warning is silenced for this file only.
+ */
+#if defined(__GNUC__)
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#endif
+"""
+
+_C_KEYWORDS = frozenset({
+    "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum",
+    "extern", "float", "for", "goto", "if", "inline", "int", "long", "register", "restrict", "return",
+    "short", "signed", "sizeof", "static", "struct", "switch", "typedef", "union", "unsigned", "void",
+    "volatile", "while", "_Bool", "_Complex", "_Imaginary",
+})  # fmt: skip
+# Names whose status constant the API uses for itself (BAD_DT, BAD_STATE, ...).
+_RESERVED = frozenset({"dt", "state", "time", "load", "coeffs"})
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_PLACEHOLDER = re.compile(r"@([a-z_]+)@")
+_ALLOCATION = re.compile(r"\b(malloc|calloc|realloc|free)\s*\(")
+
+
+class ExportError(RuntimeError):
+    """A model cannot be exported as it stands, or a folder is not a rollersim C export."""
+
+
+def _render(template: str, values: dict[str, str]) -> str:
+    """Fill the ``@name@`` placeholders of a template (``@`` clashes with neither C, make nor CMake)."""
+    text = (TEMPLATES / template).read_text(encoding="utf-8")
+    return _PLACEHOLDER.sub(lambda m: values[m.group(1)], text)
+
+
+def _exporter_sha256() -> str:
+    """sha256 over this module and the templates: an export made by another exporter is stale."""
+    h = hashlib.sha256(Path(__file__).read_bytes())
+    for path in sorted(TEMPLATES.iterdir()):
+        if path.suffix == ".in":
+            h.update(path.name.encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()
+
+
+def _text_sha256(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _c_string(s: str) -> str:
+    """Quote `s` as a C string literal; names, units and messages are plain ASCII by construction."""
+    if not s.isascii() or not s.isprintable():
+        raise ExportError(f"{s!r} is not printable ASCII and cannot become a C string")
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _comment(s: str) -> str:
+    """Text safe inside a C block comment."""
+    return s.replace("*/", "* /")
+
+
+def _c_literal(v: float) -> str:
+    return repr(float(v))  # shortest round-trip form, always with '.' or an exponent: a double literal
+
+
+def _check_names(model: Model) -> None:
+    """States, inputs and parameters become C identifiers and status constants: refuse clashes early."""
+    params = model.param_names
+    for name in [*model.state_names, *(q["name"] for q in model.manifest["inputs"]), *params]:
+        if not _IDENTIFIER.fullmatch(name) or name in _C_KEYWORDS:
+            raise ExportError(f"{model.name}: {name!r} is not usable as a C identifier")
+    clash = sorted(n for n in params if n.lower() in _RESERVED)
+    if clash:
+        raise ExportError(
+            f"{model.name}: parameter name(s) {', '.join(clash)} are reserved by the C API "
+            f"({', '.join(sorted(_RESERVED))})"
+        )
+    upper = [n.upper() for n in params]
+    if len(set(upper)) != len(upper):
+        raise ExportError(f"{model.name}: parameter names differ only in case; their status constants clash")
+
+
+def _rules(model: Model) -> dict[str, tuple | None]:
+    """Look up every parameter in `PARAMETER_RULES` (None: no rule, finite is all that is checked)."""
+    names = model.param_names
+    rules = {}
+    for name in names:
+        rule = PARAMETER_RULES.get(name)
+        for bound in rule[:2] if rule else ():
+            if isinstance(bound, str) and bound not in names:
+                raise ExportError(
+                    f"{model.name}: the range of {name} refers to {bound}, which is not a "
+                    "parameter of this model (see rollersim.params.PARAMETER_RULES)"
+                )
+        rules[name] = rule
+    return rules
+
+
+def _bound_text(bound: float | str) -> str:
+    return bound if isinstance(bound, str) else f"{bound:g}"
+
+
+def _range_text(rule: tuple | None) -> str:
+    """``(0, inf)``, ``[m, inf)``, ... for a `PARAMETER_RULES` entry; ``finite`` when there is none."""
+    if rule is None:
+        return "finite"
+    lo, hi, lo_open, hi_open = rule
+    left = "(" if lo_open or lo == -math.inf else "["
+    right = ")" if hi_open or hi == math.inf else "]"
+    return f"{left}{_bound_text(lo)}, {_bound_text(hi)}{right}"
+
+
+def _c_check(expr: str, rule: tuple | None, status: str, bound_expr: Callable[[str], str]) -> str:
+    """One range check as in `rollersim.validation.check_range`: non-finite first, then the bounds.
+
+    Infinite bounds are left out: a finite value passes them under both open and closed comparisons.
+    """
+    tests = [f"!isfinite({expr})"]
+    if rule is not None:
+        lo, hi, lo_open, hi_open = rule
+        if lo != -math.inf:
+            b = bound_expr(lo) if isinstance(lo, str) else _c_literal(lo)
+            tests.append(f"{expr} {'<=' if lo_open else '<'} {b}")
+        if hi != math.inf:
+            b = bound_expr(hi) if isinstance(hi, str) else _c_literal(hi)
+            tests.append(f"{expr} {'>=' if hi_open else '>'} {b}")
+    return f"    if ({' || '.join(tests)}) return {status};"
+
+
+def _unit(unit: str) -> str:
+    return "" if unit in ("", "-") else f" {unit}"
+
+
+def _functions(model: Model, variant: str) -> tuple[ca.Function, ca.Function]:
+    """``{model}_coeffs(p) -> c`` and ``{model}_xdot_coeffs(x, u, t, p, c) -> xdot``, sizes checked."""
+    coeffs, xdot = model.function("coeffs", variant), model.function("xdot_coeffs", variant)
+    nx, nu, npar = len(model.state_names), len(model.manifest["inputs"]), len(model.param_names)
+    nc = coeffs.size1_out(0)
+    want = [(nx, 1), (nu, 1), (1, 1), (npar, 1), (nc, 1)]
+    got = [xdot.size_in(i) for i in range(xdot.n_in())]
+    if got != want or xdot.size_out(0) != (nx, 1) or coeffs.size_in(0) != (npar, 1):
+        raise ExportError(f"{xdot.name()} takes {got}, expected (x, u, t, p, c) of sizes {want}")
+    return coeffs, xdot
+
+
+def _casadi_sources(model: Model, coeffs: ca.Function, xdot: ca.Function, real: str) -> dict[str, str]:
+    """``{model}_model.c/.h``: CasADi code generation in the embedded flavour."""
+    stem = f"{model.name}_model"
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator(f"{stem}.c", {"casadi_real": real, "casadi_int": "int", "with_header": True})
+        cg.add(coeffs)
+        cg.add(xdot)
+        cg.generate(tmp + os.sep)
+        c_text = (Path(tmp) / f"{stem}.c").read_text(encoding="utf-8")
+        h_text = (Path(tmp) / f"{stem}.h").read_text(encoding="utf-8")
+    # CasADi's code allocates nothing when the caller passes work arrays (the default, no "with_mem");
+    # the export promises no heap, so a CasADi that changed this must not pass silently.
+    if _ALLOCATION.search(c_text):
+        raise ExportError(f"CasADi {ca.__version__} generated heap allocation in {stem}.c")
+    preamble = _CASADI_PREAMBLE.format(
+        model=model.name, version=ca.__version__, real=real, functions=f"{coeffs.name()} and {xdot.name()}"
+    )
+    return {f"{stem}.c": preamble + c_text, f"{stem}.h": h_text}
+
+
+def _package(model: Model, precision: str, variant: str) -> dict[str, str]:
+    """Every file of an export but export.json, by name."""
+    _check_names(model)
+    rules = _rules(model)
+    coeffs, xdot = _functions(model, variant)
+    name, upper, m = model.name, model.name.upper(), model.manifest
+    states, inputs, params = m["states"], m["inputs"], m["parameters"]
+    pnames = model.param_names
+
+    status = [("OK", "", "no error")]
+    for q in params:
+        rule = rules[q["name"]]
+        what = "finite" if rule is None else f"finite and in {_range_text(rule)}{_unit(q['unit'])}"
+        status.append((f"BAD_{q['name'].upper()}", q["name"], f"parameter {q['name']} must be {what}"))
+    status += [
+        ("BAD_DT", "dt", f"the time step dt must be finite and in {_range_text(DT_RULE)} s"),
+        ("BAD_STATE", "x", "the state x must be finite"),
+        ("BAD_TIME", "t", "the time t must be finite"),
+        ("BAD_LOAD", "load", f"every load sample ({', '.join(q['name'] for q in inputs)}) must be finite"),
+        ("BAD_COEFFS", "p", f"the parameters give non-finite coefficients {coeffs.name()}(p)"),
+        ("DIVERGED", "x", "the state became non-finite: the simulation diverged; reduce dt"),
+        ("MODEL_FAILED", "", "a generated model function returned an error"),
+    ]
+    enum_lines = []
+    for i, (suffix, field, message) in enumerate(status[1:], start=1):
+        init = " = 1" if i == 1 else ""
+        enum_lines.append(f"    {upper}_{suffix}{init}, /**< {field or 'model'}: {_comment(message)} */")
+
+    def field_doc(q: dict) -> str:
+        rng = _range_text(rules[q["name"]])
+        return (
+            f"    {name}_real {q['name']}; /**< {_comment(q['description'])} ({q['unit'] or '-'}); "
+            f"allowed: {rng} */"
+        )
+
+    def listing(qs: list[dict]) -> str:
+        return ", ".join(f"{q['name']} ({q['unit'] or '-'})" for q in qs)
+
+    def table(qs: list[dict], with_range: bool = False) -> str:
+        rows = []
+        for q in qs:
+            rng = f" {_range_text(rules[q['name']])} |" if with_range else ""
+            rows.append(f"| {q['name']} | {q['unit'] or '-'} |{rng} {q['description']} |")
+        return "\n".join(rows)
+
+    param_check = [
+        _c_check(
+            f"params->{q['name']}",
+            rules[q["name"]],
+            f"{upper}_BAD_{q['name'].upper()}",
+            lambda b: f"params->{b}",
+        )
+        for q in params
+    ]
+    param_check.append(_c_check("dt", DT_RULE, f"{upper}_BAD_DT", str))
+    time_q = m["time"]
+    deriv = m["derivation"]
+    files_doc = {
+        f"{name}_model.c, {name}_model.h": f"CasADi-generated {coeffs.name()} and {xdot.name()}",
+        f"{name}.h, {name}.c": "the API: parameters, range checks, RK4 step, simulate",
+        "main.c": f"the command-line simulator {name}_sim (CSV in, CSV out)",
+        "Makefile, CMakeLists.txt": "builds",
+        EXPORT_MANIFEST: "what this export was made from, and the sha256 of every file",
+    }
+    values = {
+        "model": name,
+        "upper": upper,
+        "description": _comment(m["description"]),
+        "derivation_sha": deriv["sha256"],
+        "precision": precision,
+        "real": precision,
+        "casadi_version": ca.__version__,
+        "digits": str(_DIGITS[precision]),
+        "nx": str(len(states)),
+        "nu": str(len(inputs)),
+        "np": str(len(params)),
+        "nc": str(coeffs.size1_out(0)),
+        "coeffs_fn": coeffs.name(),
+        "xdot_fn": xdot.name(),
+        "state_list": listing(states),
+        "input_list": listing(inputs),
+        "param_list": ", ".join(pnames),
+        "state_csv": ",".join(model.state_names),
+        "input_csv": ",".join(q["name"] for q in inputs),
+        "param_fields": "\n".join(field_doc(q) for q in params),
+        "status_enum": "\n".join(enum_lines),
+        "param_names": ", ".join(_c_string(n) for n in pnames),
+        "param_units": ", ".join(_c_string(q["unit"]) for q in params),
+        "state_names": ", ".join(_c_string(n) for n in model.state_names),
+        "input_names": ", ".join(_c_string(q["name"]) for q in inputs),
+        "status_fields": ", ".join(_c_string(f) for _, f, _ in status),
+        "status_messages": "\n    " + ",\n    ".join(_c_string(msg) for *_, msg in status) + ",\n",
+        "params_from_vector": "\n".join(f"    params->{n} = p[{i}];" for i, n in enumerate(pnames)),
+        "pack_params": "\n".join(f"    sim->p[{i}] = params->{n};" for i, n in enumerate(pnames)),
+        "check_params": "\n".join(param_check),
+        "cflags": " ".join(CFLAGS),
+        "state_table": table(states),
+        "input_table": table(inputs),
+        "param_table": table(params, with_range=True),
+        "time_name": time_q["name"],
+        "time_unit": time_q["unit"],
+        "time_description": time_q["description"],
+        "sources": ", ".join(f"`{s['path']}`" for s in deriv["sources"]),
+        "variant_label": variant or "base",
+        "file_list": "\n".join(f"* `{k}`: {v}" for k, v in files_doc.items()),
+    }
+    files = _casadi_sources(model, coeffs, xdot, precision)
+    files |= {
+        f"{name}.h": _render("api.h.in", values),
+        f"{name}.c": _render("api.c.in", values),
+        "main.c": _render("main.c.in", values),
+        "Makefile": _render("Makefile.in", values),
+        "CMakeLists.txt": _render("CMakeLists.txt.in", values),
+        "README.md": _render("README.md.in", values | {"description": m["description"]}),
+    }
+    return files
+
+
+def _install(files: dict[str, str], out: Path) -> None:
+    """Write `files` into a temporary folder beside `out`, then rename it onto `out`."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+    try:
+        tmp.chmod(0o755)  # mkdtemp's folder is private (0700); an export is shared like any source folder
+        for fname, text in files.items():
+            (tmp / fname).write_text(text, encoding="utf-8", newline="\n")
+        if out.exists():
+            # A folder cannot be renamed onto a non-empty one: move the old export aside first.
+            old = out.with_name(f".{out.name}.{secrets.token_hex(8)}.old")
+            os.replace(out, old)
+            try:
+                os.replace(tmp, out)
+            except BaseException:
+                os.replace(old, out)
+                raise
+            shutil.rmtree(old)
+        else:
+            os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def default_out(model: str, precision: str = "double") -> Path:
+    """``out/export-c/{model}``, with ``-float`` for a single-precision export."""
+    return Path("out") / "export-c" / (model + ("-float" if precision == "float" else ""))
+
+
+def export(
+    model: str, out: str | os.PathLike | None = None, *, precision: str = "double", variant: str = ""
+) -> Path:
+    """Export a generated model as a standalone C99 package.
+
+    Parameters
+    ----------
+    model : str
+        Name of a model in `rollersim.artefacts.generated_dir` (e.g. ``"blade_roller"``); it is
+        verified against its manifest first.
+    out : path, optional
+        Target folder (default `default_out`). An existing export there is replaced; any other
+        existing folder is refused.
+    precision : {"double", "float"}
+        ``casadi_real`` of the exported code.
+    variant : str
+        Function variant of the manifest (``""`` the base functions, e.g. ``"smooth"`` for tanh friction).
+
+    Returns
+    -------
+    pathlib.Path
+        The export folder.
+    """
+    if precision not in PRECISIONS:
+        raise InputError(f"precision = {precision!r}; allowed: {', '.join(PRECISIONS)}")
+    directory = generated_dir()
+    m = load_model(model, directory)
+    if variant not in m.manifest["variants"]:
+        allowed = ", ".join(repr(v) for v in m.manifest["variants"])
+        raise InputError(f"variant = {variant!r}; {model} has {allowed}")
+    target = Path(out) if out is not None else default_out(model, precision)
+    if target.exists() and not (target / EXPORT_MANIFEST).is_file():
+        raise ExportError(
+            f"{target} exists and is not a rollersim C export (no {EXPORT_MANIFEST}); "
+            "refusing to overwrite it: choose another --out"
+        )
+    files = _package(m, precision, variant)
+    record = {
+        "schema": SCHEMA,
+        "model": model,
+        "precision": precision,
+        "variant": variant,
+        "functions": [m.function("coeffs", variant).name(), m.function("xdot_coeffs", variant).name()],
+        "source": {
+            "manifest_sha256": manifest.file_sha256(directory / f"{model}.json"),
+            "derivation_sha256": m.manifest["derivation"]["sha256"],
+            "artefacts": m.manifest["artefacts"],
+        },
+        "versions": {"casadi": ca.__version__, "exporter_sha256": _exporter_sha256()},
+        "cflags": " ".join(CFLAGS),
+        "files": {fname: _text_sha256(text) for fname, text in sorted(files.items())},
+    }
+    files[EXPORT_MANIFEST] = manifest.dumps(record)
+    _install(files, target)
+    return target
+
+
+def check_export(directory: str | os.PathLike) -> list[str]:
+    """Why an export is stale or damaged; an empty list means it matches the current ``generated/``.
+
+    Compares the files with the hashes in ``export.json`` (edited or missing files) and the recorded model
+    manifest with the current one in `rollersim.artefacts.generated_dir` (re-derived or regenerated
+    model), and reports a stale ``generated/`` itself and an export made by another exporter version.
+    """
+    directory = Path(directory)
+    path = directory / EXPORT_MANIFEST
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        return [f"{directory} is not a readable rollersim C export ({path.name}: {exc})"]
+    if record.get("schema") != SCHEMA:
+        return [f"{path}: export schema {record.get('schema')!r}, expected {SCHEMA}; re-export"]
+    out = []
+    for fname, digest in record["files"].items():
+        p = directory / fname
+        if not p.is_file():
+            out.append(f"{fname} is missing")
+        elif manifest.file_sha256(p) != digest:
+            out.append(f"{fname} was edited since the export")
+    name, src = record["model"], record["source"]
+    current_path = generated_dir() / f"{name}.json"
+    try:
+        current = manifest.read(current_path)
+    except ValueError as exc:
+        return [*out, f"{name}: cannot read the current manifest ({exc})"]
+    if current["derivation"]["sha256"] != src["derivation_sha256"]:
+        out.append(
+            f"{name} was re-derived since the export (derivation sha256 "
+            f"{src['derivation_sha256'][:12]} -> {current['derivation']['sha256'][:12]})"
+        )
+    changed = sorted(set(current["artefacts"].items()) ^ set(src["artefacts"].items()))
+    if changed:
+        out.append(
+            f"{name}: generated artefact(s) {', '.join(sorted({f for f, _ in changed}))} changed "
+            "since the export"
+        )
+    if manifest.file_sha256(current_path) != src["manifest_sha256"] and not out:
+        out.append(f"{current_path} changed since the export")
+    try:
+        verify(name)
+    except StaleArtefactError as exc:
+        out.append(f"generated/ itself is stale: {exc}")
+    if record["versions"]["exporter_sha256"] != _exporter_sha256():
+        out.append("exported by another version of rollersim's exporter (export_c.py or its templates)")
+    return out
+
+
+def max_relative_difference(X: np.ndarray, ref: np.ndarray) -> float:
+    """Return max over states of max_k |X − ref| / max_k |ref|: each state's error to its own scale.
+
+    Parameters
+    ----------
+    X, ref : ndarray, shape (nx, n)
+        Trajectories, one state per row; a row of `ref` that is zero throughout counts absolutely.
+    """
+    X, ref = np.atleast_2d(X), np.atleast_2d(ref)
+    scale = np.max(np.abs(ref), axis=1)
+    err = np.max(np.abs(X - ref), axis=1)
+    return float(np.max(err / np.where(scale > 0, scale, 1.0)))
+
+
+def _reexport_command(directory: Path) -> str:
+    """Spell the command that remakes the export in `directory`, as far as its export.json tells."""
+    try:
+        record = json.loads((directory / EXPORT_MANIFEST).read_text(encoding="utf-8"))
+        options = [f"--model {record['model']}"]
+        options += ["--float"] if record["precision"] == "float" else []
+        options += [f"--variant {record['variant']}"] if record["variant"] else []
+    except (OSError, ValueError, KeyError):
+        options = ["--model MODEL"]
+    return " ".join(["rollersim export-c", *options, f"--out {directory}"])
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``rollersim export-c --model M [--out DIR] [--float] [--variant V]`` or ``--check DIR``."""
+    ap = argparse.ArgumentParser(
+        prog="rollersim export-c", description="Export a generated model as a standalone C99 package."
+    )
+    ap.add_argument("--model", help="generated model, e.g. blade_roller")
+    ap.add_argument("--out", type=Path, help="output folder (default out/export-c/MODEL[-float])")
+    ap.add_argument("--float", action="store_true", help="single precision (default: double)")
+    ap.add_argument("--variant", default="", help="function variant, e.g. smooth (default: the base one)")
+    ap.add_argument("--check", type=Path, metavar="DIR", help="say whether the export in DIR is stale")
+    args = ap.parse_args(argv)
+    if args.check is not None:
+        if args.model or args.out or args.float or args.variant:
+            ap.error("--check DIR takes no other option")
+        problems = check_export(args.check)
+        for p in problems:
+            print(f"{args.check}: {p}")
+        if problems:
+            print(f"{args.check}: stale; re-export with `{_reexport_command(args.check)}`")
+            return 1
+        print(f"{args.check}: up to date")
+        return 0
+    if not args.model:
+        ap.error("--model is required (or --check DIR)")
+    precision = "float" if args.float else "double"
+    try:
+        out = export(args.model, args.out, precision=precision, variant=args.variant)
+    except (InputError, StaleArtefactError, ExportError) as exc:
+        print(f"rollersim export-c: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"exported {args.model} ({precision}) to {out}: build with `make -C {out}`; see its README.md")
+    return 0
+
+
+def _compile_bench(export_dir: Path, build: Path) -> Path:
+    """Compile the project's bench driver against an export with `CFLAGS`."""
+    record = json.loads((export_dir / EXPORT_MANIFEST).read_text(encoding="utf-8"))
+    name = record["model"]
+    src = build / "bench.c"
+    src.write_text(_render("bench.c.in", {"model": name, "upper": name.upper()}), encoding="utf-8")
+    exe = build / "bench"
+    cc = shlex.split(os.environ.get("CC", "cc"))
+    sources = [src, export_dir / f"{name}_model.c", export_dir / f"{name}.c"]
+    subprocess.run(
+        [*cc, *CFLAGS, "-I", str(export_dir), "-o", str(exe), *map(str, sources), "-lm"],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    return exe
+
+
+def bench(n_steps: int = 60000, repeat: int = 5, out: Callable[[str], None] = print) -> dict[str, float]:
+    """Measure steps/s of the exported C (double, float) against the Python runtime's compiled path.
+
+    blade_roller on the paper's blade (Table 1) with the Fig. 11 roller (m/m0 = 0.02, ωd/ω0 = 0.952,
+    μ = 0.031), a seeded synthetic load of `n_steps` steps at dt = 0.01 s. Both sides take the best of
+    `repeat` runs over the whole record: the C inside C (clock_gettime around `{model}_simulate`, built
+    with `CFLAGS`, i.e. -O2), Python around `run_rk4(..., backend="compiled")` (CasADi C at -O3, after a
+    warm-up that compiles or loads the cache).
+
+    Returns
+    -------
+    dict
+        ``steps_per_s_python``, ``steps_per_s_c_double``, ``steps_per_s_c_float``, and
+        ``rel_diff_double`` (C double vs Python) and ``rel_err_float`` (C float vs C double), both by
+        `max_relative_difference`.
+    """
+    from rollersim.loads import synthetic_load  # noqa: PLC0415  (scipy filters: only the bench needs them)
+
+    name, dt = "blade_roller", 0.01
+    blade = paper()
+    damper = RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031)
+    values = parameter_values(blade, damper, eps=1e-3)
+    model = load_model(name)
+    p = np.array([values[n] for n in model.param_names])
+    f0 = synthetic_load(n_steps * dt, dt, omega0=blade.omega0, Omega=blade.Omega, seed=0).f0
+    x0 = np.zeros(len(model.state_names))
+
+    X_py, used = run_rk4(model, "", x0, f0, 0.0, dt, p, backend="compiled")
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        run_rk4(model, "", x0, f0, 0.0, dt, p, backend="compiled")
+        best = min(best, time.perf_counter() - t0)
+    seconds = {f"Python runtime, {used}": best}
+    trajectories = {}
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        np.append(p, dt).astype(np.float64).tofile(tmp / "params.bin")
+        np.asarray(f0, dtype=np.float64).tofile(tmp / "load.bin")
+        for precision in PRECISIONS:
+            build = tmp / f"build-{precision}"
+            build.mkdir()
+            exe = _compile_bench(export(name, tmp / precision, precision=precision), build)
+            run = subprocess.run(
+                [
+                    str(exe),
+                    str(tmp / "params.bin"),
+                    str(tmp / "load.bin"),
+                    str(n_steps),
+                    str(repeat),
+                    str(build / "traj.bin"),
+                ],
+                check=True,
+                capture_output=True,
+                text=True,
+            )
+            seconds[f"exported C, {precision}"] = float(run.stdout)
+            trajectories[precision] = np.fromfile(build / "traj.bin").reshape(n_steps + 1, -1).T
+    rel_double = max_relative_difference(trajectories["double"], X_py)
+    rel_float = max_relative_difference(trajectories["float"], trajectories["double"])
+
+    ref = next(iter(seconds.values()))
+    out(
+        f"bench export-c: {name}, {n_steps} RK4 steps at dt = {dt:g} s, best of {repeat}; "
+        f"C: cc {' '.join(CFLAGS)}, timed inside C (clock_gettime over the whole record)"
+    )
+    out(f"{'path':<28}{'per run':>12}{'steps/s':>14}{'speed-up':>12}")
+    for label, s in seconds.items():
+        out(f"{label:<28}{1e3 * s:>9.2f} ms{n_steps / s:>14.4g}{ref / s:>11.2f}x")
+    out(
+        f"max relative difference (per state, to its max |value|): C double vs Python {rel_double:.2e}, "
+        f"C float vs C double {rel_float:.2e}"
+    )
+    sps = [n_steps / s for s in seconds.values()]
+    return {
+        "steps_per_s_python": sps[0],
+        "steps_per_s_c_double": sps[1],
+        "steps_per_s_c_float": sps[2],
+        "rel_diff_double": rel_double,
+        "rel_err_float": rel_float,
+    }
