@@ -83,7 +83,7 @@ class Translator:
     def _translate(self, e: sp.Basic) -> ca.SX:
         if isinstance(e, sp.Symbol):
             raise KeyError(f"symbol {e} is not an argument of the generated function")
-        if e.is_Number:
+        if e.is_number:  # also π, E and closed-form constants such as 2π/3 (azimuths of blades 2, 3)
             return ca.SX(float(e))
         if isinstance(e, sp.Add):
             out = self(e.args[0])

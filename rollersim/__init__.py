@@ -1,0 +1,39 @@
+"""rollersim: design passive roller dampers for wind-turbine blades.
+
+After Zhang, Li, Nielsen, Basu, "Mitigation of edgewise vibrations in wind turbine blades by means of
+roller dampers", J. Sound Vib. 333 (2014) 5283–5298. SI units throughout; angles in rad.
+
+>>> import rollersim
+>>> blade = rollersim.paper()                                  # Table 1, x0 = 45 m from the hub centre
+>>> damper = rollersim.RollerDamper.from_tuning(blade, mass_ratio=0.02, freq_ratio=0.952, mu=0.031)
+>>> load = rollersim.synthetic_load(600, 0.01, omega0=blade.omega0, Omega=blade.Omega, seed=0)
+>>> eta = rollersim.reduction_ratio(rollersim.simulate(blade, damper, load),
+...                                 rollersim.simulate(blade, None, load))
+"""
+
+from rollersim.analysis import fourier_amplitude, reduction_ratio, response_stats
+from rollersim.artefacts import StaleArtefactError, load_model
+from rollersim.loads import LoadRecord, read_load, synthetic_load, write_load
+from rollersim.params import BladeModal, RollerDamper, nrel5mw, paper, preset
+from rollersim.simulate import SimulationResult, simulate
+from rollersim.validation import InputError
+
+__all__ = [
+    "BladeModal",
+    "InputError",
+    "LoadRecord",
+    "RollerDamper",
+    "SimulationResult",
+    "StaleArtefactError",
+    "fourier_amplitude",
+    "load_model",
+    "nrel5mw",
+    "paper",
+    "preset",
+    "read_load",
+    "reduction_ratio",
+    "response_stats",
+    "simulate",
+    "synthetic_load",
+    "write_load",
+]

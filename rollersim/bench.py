@@ -28,8 +28,11 @@ def sim2dof(t_end: float = 600.0, dt: float = 0.01, repeat: int = 5, out=print) 
     """Time the Fig. 11 case by the compiled path, CasADi's VM and scipy `solve_ivp` on lambdified SymPy.
 
     The compiled and VM paths are best-of-`repeat` wall times of `simulate` (after a warm-up run that
-    compiles or loads the cache); `solve_ivp` (RK45, rtol 1e-6, atol 1e-9, max_step = dt so that it sees
-    every load sample) runs once on the same equations lambdified from `derive/`. Returns the times (s).
+    compiles or loads the cache) with the paper's exact sign(θ̇) friction. `solve_ivp` (RK45, rtol 1e-6,
+    atol 1e-9, max_step = dt so that it sees every load sample) runs once on the same equations
+    lambdified from `derive/`, with the smooth friction tanh(θ̇/ε), ε = 0.01 rad/s: on the exact sign an
+    adaptive step size collapses at every stick of the roller (20 s of the Fig. 11 case took > 300 s).
+    The compiled path is also timed on that smooth variant, to compare like with like. Returns times (s).
     """
     from scipy.integrate import solve_ivp  # noqa: PLC0415
 
@@ -41,32 +44,36 @@ def sim2dof(t_end: float = 600.0, dt: float = 0.01, repeat: int = 5, out=print) 
     load = synthetic_load(t_end, dt, omega0=blade.omega0, Omega=blade.Omega, seed=0)
     n = round(t_end / dt)
     res = {}
-    for backend in ("compiled", "vm"):
-        ref = simulate(blade, damper, load, backend=backend)
-        if ref.backend != backend:
-            out(f"warning: {backend} path unavailable, ran {ref.backend}")
-        res[backend] = _best(lambda b=backend: simulate(blade, damper, load, backend=b), repeat)
+    eps = 1e-2
+    runs = {"compiled": {"backend": "compiled"}, "vm": {"backend": "vm"},
+            "compiled_smooth": {"backend": "compiled", "friction": "smooth", "eps": eps}}
+    for key, kw in runs.items():
+        ref = simulate(blade, damper, load, **kw)
+        if ref.backend != kw["backend"]:
+            out(f"warning: {kw['backend']} path unavailable, ran {ref.backend}")
+        res[key] = _best(lambda kw=kw: simulate(blade, damper, load, **kw), repeat)
 
     spec = next(s for s in blade_roller.models() if s.name == "blade_roller")
-    rhs = xdot(spec)
-    values = params.parameter_values(blade, damper, 1e-3)
+    rhs = xdot(spec, "smooth")
+    values = params.parameter_values(blade, damper, eps)
     p = np.array([values[s.name] for s in spec.params])
     t0 = time.perf_counter()
     sol = solve_ivp(lambda t, x: rhs(x, [np.interp(t, load.t, load.f0)], t, p), (0.0, t_end), np.zeros(4),
                     method="RK45", rtol=1e-6, atol=1e-9, max_step=dt, t_eval=load.t)
     res["solve_ivp"] = time.perf_counter() - t0
     q_ivp = sol.y[0]
-    q_c = simulate(blade, damper, load).q
+    q_c = simulate(blade, damper, load, friction="smooth", eps=eps).q
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     out(f"sim2dof: blade_roller, {t_end:g} s at dt = {dt:g} ({n} RK4 steps), machine cores: {cores}")
-    out(f"{'path':<34}{'wall time':>12}{'per step':>12}{'vs compiled':>14}")
-    names = {"compiled": "compiled C (cache, one call/chunk)", "vm": "CasADi VM",
-             "solve_ivp": f"solve_ivp RK45 on lambdify ({sol.t.size} pts)"}
+    out(f"{'path':<40}{'wall time':>12}{'per step':>12}{'vs compiled':>14}")
+    names = {"compiled": "RK4 compiled C, sign", "vm": "RK4 CasADi VM, sign",
+             "compiled_smooth": f"RK4 compiled C, tanh eps={eps:g}",
+             "solve_ivp": f"solve_ivp RK45 lambdify, tanh ({sol.nfev} RHS)"}
     for k, v in res.items():
-        out(f"{names[k]:<34}{1e3 * v:>10.2f} ms{1e6 * v / n:>9.3f} us{v / res['compiled']:>13.1f}x")
+        out(f"{names[k]:<40}{1e3 * v:>10.2f} ms{1e6 * v / n:>9.3f} us{v / res['compiled']:>13.1f}x")
     verdict = "met" if res["compiled"] <= TARGET_SIM2DOF_S else "NOT met"
     out(f"target: compiled <= {1e3 * TARGET_SIM2DOF_S:g} ms per run: {verdict}")
-    out(f"max |q_compiled - q_solve_ivp| = {np.max(np.abs(q_c - q_ivp)):.3e} m "
-        f"(std q = {np.std(q_c):.4f} m; RK45 tolerance and the load interpolation differ)")
+    out(f"smooth variant: max |q_RK4 - q_solve_ivp| = {np.max(np.abs(q_c - q_ivp)):.3e} m "
+        f"(std q = {np.std(q_c):.4f} m; RK45's tolerance and its load interpolation differ from RK4's)")
     return res

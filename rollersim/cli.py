@@ -34,10 +34,11 @@ def _simulate(args: argparse.Namespace) -> int:
     else:
         load = read_load(args.load)
     dt = args.dt if args.load == "synthetic" else None
-    # Both runs are complete before anything is written: a bad input leaves no output file.
+    # Everything is computed before anything is written: a bad input leaves no output file.
     runs = [simulate(blade, None, load, dt=dt, progress=_progress("uncontrolled"), backend=args.backend),
             simulate(blade, damper, load, dt=dt, friction=args.friction, eps=args.eps,
                      progress=_progress("controlled"), backend=args.backend)]
+    eta = analysis.reduction_ratio(runs[1], runs[0])
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     for run in runs:
@@ -48,7 +49,6 @@ def _simulate(args: argparse.Namespace) -> int:
             with atomic_output(out / f"{run.label}.csv") as tmp:
                 ds.to_dataframe().to_csv(tmp)
     png = plots.plot_response(runs, out / "response.png", omega0=blade.omega0, Omega=blade.Omega)
-    eta = analysis.reduction_ratio(runs[1], runs[0])
     print(f"blade {blade.name}: omega0 = {blade.omega0:.4f} rad/s, x0 = {blade.x0_hub:g} m from the hub centre")
     print(f"damper: m = {damper.m:.4g} kg, me = {damper.me:.4g} kg, Re = {damper.Re:.4f} m, mu = {damper.mu:g}, "
           f"omega_d = {damper.omega_d(blade):.4f} rad/s")

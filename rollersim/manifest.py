@@ -20,6 +20,7 @@ import json
 from pathlib import Path
 
 SCHEMA = 1
+REQUIRED = ("model", "derivation", "artefacts", "versions", "states", "inputs", "parameters", "functions")
 
 
 def file_sha256(path: Path) -> str:
@@ -54,8 +55,13 @@ def read(path: Path) -> dict:
         data = json.loads(Path(path).read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise ValueError(f"{path}: not a readable manifest ({exc}); run `rollersim derive`") from exc
-    if data.get("schema") != SCHEMA:
-        raise ValueError(f"{path}: manifest schema {data.get('schema')!r}, expected {SCHEMA}; "
+    if not isinstance(data, dict) or data.get("schema") != SCHEMA:
+        schema = data.get("schema") if isinstance(data, dict) else None
+        raise ValueError(f"{path}: manifest schema {schema!r}, expected {SCHEMA}; run `rollersim derive`")
+    missing = [k for k in REQUIRED if k not in data]
+    if missing or not all(k in data["derivation"] for k in ("sources", "options", "sha256")) \
+            or "casadi" not in data["versions"]:
+        raise ValueError(f"{path}: incomplete manifest (missing {', '.join(missing) or 'nested keys'}); "
                          "run `rollersim derive`")
     return data
 

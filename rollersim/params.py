@@ -189,7 +189,7 @@ class RollerDamper:
             m/m0 (-), ωd/ω0 (-) and the friction coefficient (-).
         r : float, optional
             Roller radius (m). A ball defaults to a solid steel ball of mass m (the paper does not state
-            r; for m = 26 kg this gives r = 0.093 m and me = 1.45 m).
+            r; for m = 26 kg this gives r = 0.092 m and me = 1.44 m).
         """
         check_range("damper.mass_ratio", mass_ratio, 0, 1, lo_open=True)
         check_range("damper.freq_ratio", freq_ratio, 0, lo_open=True)
@@ -267,6 +267,16 @@ def _blade_integrals(mode, r: np.ndarray, mu: np.ndarray) -> tuple[float, float]
     return float(np.trapezoid(mu * r * mode(r), r)), float(np.trapezoid(mu * r**2, r))
 
 
+def _damper_radius(x0: float, origin: Origin, hub_radius: float, tip_radius: float) -> float:
+    """x0 from the hub centre, checked against the blade before the mode shape is evaluated there."""
+    if origin not in ("hub", "root"):
+        raise InputError(f"blade.x0_origin = {origin!r}; allowed: 'hub', 'root'")
+    shift = hub_radius if origin == "root" else 0.0
+    check_range(f"blade.x0 (from the {'blade root' if shift else 'hub centre'})", x0, hub_radius - shift,
+                tip_radius - shift, unit="m")
+    return x0 + shift
+
+
 def paper(x0: float = 45.0, x0_origin: Origin = "hub") -> BladeModal:
     """Table 1 of Zhang et al. (2014): m0 = 1.3e3 kg, k0 = 5.8e4 N/m, ζ0 = 0.005, L = 63 m, g = 9.81 m/s².
 
@@ -278,7 +288,7 @@ def paper(x0: float = 45.0, x0_origin: Origin = "hub") -> BladeModal:
     from rollersim.blade_data import nrel5mw_blade  # noqa: PLC0415  (data file read on demand)
 
     s = nrel5mw_blade()
-    xh = x0 + (s.hub_radius if x0_origin == "root" else 0.0)
+    xh = _damper_radius(x0, x0_origin, s.hub_radius, s.tip_radius)
     m1, m2 = _blade_integrals(s.edge_mode_polynomial, s.r, s.mass_density)
     return BladeModal(m0=1.3e3, k0=5.8e4, zeta0=0.005, L=63.0, Omega=OMEGA_RATED, g=9.81, x0=x0,
                       a=float(s.edge_mode_polynomial(xh)), b=float(s.edge_mode_polynomial_slope(xh)),
@@ -291,8 +301,8 @@ def nrel5mw(x0: float = 45.0, x0_origin: Origin = "hub", Omega: float = OMEGA_RA
     from rollersim.modal import edgewise_mode  # noqa: PLC0415
 
     s = nrel5mw_blade()
+    xh = _damper_radius(x0, x0_origin, s.hub_radius, s.tip_radius)
     mode = edgewise_mode(s, Omega)
-    xh = x0 + (s.hub_radius if x0_origin == "root" else 0.0)
     return BladeModal(m0=mode.m0, k0=mode.k0, zeta0=mode.damping_ratio, L=mode.tip_radius, Omega=Omega,
                       g=9.81, x0=x0, a=float(mode.phi(xh)), b=float(mode.phi_slope(xh)), m1=mode.m1,
                       m2=mode.m2, x0_origin=x0_origin, hub_radius=mode.hub_radius, name="nrel5mw")

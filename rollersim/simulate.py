@@ -173,6 +173,8 @@ def simulate(
     check_range("t_end", t_end, dt, unit="s")
     n_steps = round(t_end / dt)
     record.check_matches(dt, n_steps)
+    if backend not in ("compiled", "vm"):
+        raise InputError(f"backend = {backend!r}; allowed: 'compiled', 'vm'")
     if friction not in ("sign", "smooth"):
         raise InputError(f"friction = {friction!r}; allowed: 'sign', 'smooth'")
     check_range("eps", eps, 0, lo_open=True, unit="rad/s")
