@@ -1,0 +1,1 @@
+"""Derivation of the models from their energies (SymPy, derivation time only): `python -m derive`."""

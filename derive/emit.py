@@ -243,7 +243,7 @@ def build_functions(spec: ModelSpec) -> list[ca.Function]:
                                      ["x", u_name, "t", "p"], ["f"]))
         if not variant:
             functions.append(ca.Function(f"{spec.name}_M", [x, t, p], [ca.cse(M)], ["x", "t", "p"], ["M"]))
-            zero = {s: 0 for s in sorted(inert, key=str)}
+            zero = dict.fromkeys(sorted(inert, key=str), 0)
             energies = [e.subs(zero) for e in (system.T, system.U, jacobi_integral(system))]
             T, U, h = (ca.cse(e) for e in translate(energies, leaves))
             functions.append(ca.Function(f"{spec.name}_energy", [x, t, p], [T, U, h],
@@ -303,8 +303,8 @@ def emit(spec: ModelSpec, root: Path, out_dir: Path | None = None) -> dict:
     sources = [spec.source, *ENGINE_SOURCES]
     entries, digest = manifest.inputs_digest(root, sources, spec.options)
 
-    with tempfile.TemporaryDirectory(dir=out_dir, prefix=f".{spec.name}-") as tmp:
-        tmp = Path(tmp)
+    with tempfile.TemporaryDirectory(dir=out_dir, prefix=f".{spec.name}-") as tmp_name:
+        tmp = Path(tmp_name)
         ser = ca.FileSerializer(str(tmp / f"{spec.name}.casadi"))
         ser.pack(functions)
         del ser  # the file is flushed and closed when the serializer goes

@@ -28,22 +28,22 @@ def lambdified(spec: ModelSpec, variant: str = "") -> tuple[Callable, Callable]:
     M = sp.lambdify((xs, t, ps), eom.M.subs(inert), modules="numpy", cse=True)
     f = sp.lambdify((xs, us, t, ps), eom.f.subs(inert), modules="numpy", cse=True)
 
-    def M_fn(x, tt, p):
+    def mass_fn(x, tt, p):
         return np.asarray(M(x, tt, p), dtype=float)
 
     def f_fn(x, u, tt, p):
         return np.asarray(f(x, u, tt, p), dtype=float).ravel()
 
-    return M_fn, f_fn
+    return mass_fn, f_fn
 
 
 def xdot(spec: ModelSpec, variant: str = "") -> Callable:
     """``xdot(x, u, t, p)`` = [q̇; M⁻¹ f] with M solved by `numpy.linalg.solve`."""
-    M_fn, f_fn = lambdified(spec, variant)
+    mass_fn, f_fn = lambdified(spec, variant)
     n = len(spec.default.q)
 
     def rhs(x, u, tt, p):
         x = np.asarray(x, dtype=float)
-        return np.concatenate([x[n:], np.linalg.solve(M_fn(x, tt, p), f_fn(x, u, tt, p))])
+        return np.concatenate([x[n:], np.linalg.solve(mass_fn(x, tt, p), f_fn(x, u, tt, p))])
 
     return rhs

@@ -130,8 +130,8 @@ def main(argv: list[str] | None = None) -> int:
         from rollersim.simulate import EPS_DEFAULT  # noqa: PLC0415
 
         args.eps = EPS_DEFAULT
-    from rollersim.validation import InputError  # noqa: PLC0415
     from rollersim.artefacts import StaleArtefactError  # noqa: PLC0415
+    from rollersim.validation import InputError  # noqa: PLC0415
 
     try:
         return args.run(args)
