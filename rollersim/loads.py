@@ -16,6 +16,7 @@ import numpy as np
 from scipy import signal
 
 from rollersim.io import atomic_output, atomic_write_text
+from rollersim.params import OMEGA_RATED, PAPER_TABLE1
 from rollersim.validation import InputError, check_finite, check_range
 
 # Relative tolerance on the time step. Times written in decimal (e.g. "599.99") carry a rounding error of
@@ -25,9 +26,9 @@ from rollersim.validation import InputError, check_finite, check_range
 _DT_RTOL = 1e-9
 
 # The paper's blade (Table 1), on which the synthetic load's default amplitudes are calibrated.
-_PAPER_M0 = 1.3e3  # kg
-_PAPER_K0 = 5.8e4  # N/m
-_PAPER_OMEGA = 1.26711  # rad/s (12.1 rpm)
+_PAPER_M0 = PAPER_TABLE1["m0"]  # kg
+_PAPER_K0 = PAPER_TABLE1["k0"]  # N/m
+_PAPER_OMEGA = OMEGA_RATED  # rad/s (12.1 rpm)
 # Static stiffness of the rotating-frame SDOF m0 q'' + c0 q' + (k0 − Ω² m0) q = f0.
 _PAPER_K_EFF = _PAPER_K0 - _PAPER_OMEGA**2 * _PAPER_M0  # N/m
 

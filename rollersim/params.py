@@ -16,6 +16,8 @@ from rollersim.validation import InputError, check_range
 
 #: Rated rotor speed of the NREL 5 MW, 12.1 rpm (Jonkman et al. 2009, Table 1-1).
 OMEGA_RATED = 12.1 * 2 * math.pi / 60
+#: Table 1 of Zhang et al. (2014), as printed (Ω aside: see `paper`).
+PAPER_TABLE1 = {"m0": 1.3e3, "k0": 5.8e4, "zeta0": 0.005, "L": 63.0, "g": 9.81}
 #: Density of steel, for the default ball radius of a tuned ball roller (kg/m³).
 STEEL_DENSITY = 7850.0
 
@@ -290,7 +292,7 @@ def paper(x0: float = 45.0, x0_origin: Origin = "hub") -> BladeModal:
     s = nrel5mw_blade()
     xh = _damper_radius(x0, x0_origin, s.hub_radius, s.tip_radius)
     m1, m2 = _blade_integrals(s.edge_mode_polynomial, s.r, s.mass_density)
-    return BladeModal(m0=1.3e3, k0=5.8e4, zeta0=0.005, L=63.0, Omega=OMEGA_RATED, g=9.81, x0=x0,
+    return BladeModal(**PAPER_TABLE1, Omega=OMEGA_RATED, x0=x0,
                       a=float(s.edge_mode_polynomial(xh)), b=float(s.edge_mode_polynomial_slope(xh)),
                       m1=m1, m2=m2, x0_origin=x0_origin, hub_radius=s.hub_radius, name="paper")
 

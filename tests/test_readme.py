@@ -16,8 +16,10 @@ def test_readme_opens_with_install_run_and_install_test():
     first_block = text.index("```bash")
     assert text[:first_block].strip() == "# rollersim", "README must open with the two commands"
     run, test = _commands()
-    assert "pip install" in run and "rollersim simulate" in run and "\n" not in run
-    assert "pip install" in test and "pytest" in test and "\n" not in test
+    for cmd, runs in ((run, "rollersim simulate"), (test, "pytest")):
+        assert "pip install" in cmd
+        assert runs in cmd
+        assert "\n" not in cmd
 
 
 def test_ci_runs_the_readme_test_command():

@@ -10,7 +10,7 @@ from rollersim.loads import LoadRecord, read_load, synthetic_load, write_load
 from rollersim.validation import InputError
 
 # The paper's blade, Table 1, and the Fig. 11 uncontrolled figures the defaults are calibrated on.
-M0, K0, ZETA0, OMEGA = 1.3e3, 5.8e4, 0.005, 1.26711
+M0, K0, ZETA0, OMEGA = 1.3e3, 5.8e4, 0.005, 12.1 * 2 * math.pi / 60  # Table 1; Ω = 12.1 rpm exactly
 OMEGA0 = math.sqrt(K0 / M0)
 C0 = 2 * ZETA0 * M0 * OMEGA0
 K_EFF = K0 - OMEGA**2 * M0
