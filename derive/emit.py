@@ -15,7 +15,10 @@ Functions, for each variant ``v`` (``""`` or e.g. ``"smooth"``, which suffixes `
 * ``{model}_energy(x, t, p) -> (T, U, h)``: energies and the Jacobi integral h = Σq̇∂L/∂q̇ − L;
 * ``{model}_coeffs{_v}(p) -> c`` and ``{model}_xdot_coeffs{_v}(x, u, t, p, c) -> xdot``: the same ẋ with
   its parameter-only coefficients hoisted (see `hoist`), for time loops that compute c once per run
-  (p is still read by state-dependent factors such as cos(bq + θ)).
+  (p is still read by state-dependent factors such as cos(bq + θ));
+* ``{model}_harmonics{_v}(p) -> (omega, phase)`` and ``{model}_xdot_harmonic{_v}(x, u, t, p, c, h)``:
+  the same again with the harmonics sin(ωt + φ), cos(ωt + φ) as the argument h = [sin…; cos…] (see
+  `harmonics`), for integrators that rotate them between stages instead of re-evaluating them.
 
 `u` is named after the model's input when it has one (``f0``). Everything is deterministic: symbols come
 from the model's explicit argument lists, never from `free_symbols`, so that artefacts are byte-identical
@@ -190,6 +193,41 @@ def hoist(exprs: list[sp.Expr], params: set[sp.Symbol]) -> tuple[list[sp.Expr], 
     return list(index), reduced
 
 
+def harmonics(exprs: list[sp.Expr], t: sp.Symbol, params: set[sp.Symbol]
+              ) -> tuple[list[tuple[sp.Expr, sp.Expr]], list[sp.Expr]]:
+    """Replace every sin(ωt + φ) and cos(ωt + φ) with parameter-only ω, φ by the symbols ``hs_i``, ``hc_i``.
+
+    A fixed-step integrator then evaluates each harmonic once per step and rotates it exactly to the
+    other stage times by the constants cos(ωτ), sin(ωτ): for the blade–roller (one harmonic, Ω t) that
+    saves two of the seven sincos calls of an RK4 step, which dominate its cost.
+
+    Returns
+    -------
+    pairs : list of (omega, phase)
+        The harmonics' arguments ω t + φ, in order of first appearance (deterministic).
+    replaced : list of sympy.Expr
+        `exprs` in the symbols ``hs_i`` (sin) and ``hc_i`` (cos).
+    """
+    pairs: list[tuple[sp.Expr, sp.Expr]] = []
+    sub: dict[sp.Expr, sp.Symbol] = {}
+    for e in exprs:
+        for node in sp.preorder_traversal(e):
+            if not isinstance(node, (sp.sin, sp.cos)) or not node.args[0].has(t):
+                continue
+            arg = node.args[0]
+            phase, rest = arg.as_independent(t, as_Add=True)
+            omega = sp.simplify(rest / t)
+            if omega.has(t) or not (omega.free_symbols | phase.free_symbols) <= params:
+                continue
+            key = (omega, phase)
+            if key not in pairs:
+                pairs.append(key)
+            i = pairs.index(key)
+            sub[sp.sin(arg)] = sp.Symbol(f"hs_{i}", real=True)
+            sub[sp.cos(arg)] = sp.Symbol(f"hc_{i}", real=True)
+    return pairs, [e.xreplace(sub) for e in exprs]
+
+
 def _matrix(exprs: list[ca.SX], rows: int, cols: int) -> ca.SX:
     """Row-major list → CasADi dense matrix."""
     return ca.vertcat(*[ca.horzcat(*exprs[i * cols:(i + 1) * cols]) for i in range(rows)])
@@ -238,7 +276,19 @@ def build_functions(spec: ModelSpec) -> list[ca.Function]:
         xdot = ca.cse(ca.vertcat(x[n:], ca.solve(M, f)))
         functions.append(ca.Function(f"{spec.name}_xdot{suffix}", [x, u, t, p], [xdot],
                                      ["x", u_name, "t", "p"], ["xdot"]))
-        functions += [coeffs, xdot_coeffs]
+        pairs, with_h = harmonics(reduced, sys0.t, set(system.params))
+        nh = len(pairs)
+        h = ca.SX.sym("h", 2 * nh)
+        hsyms = {sp.Symbol(f"hs_{i}", real=True): h[i] for i in range(nh)}
+        hsyms |= {sp.Symbol(f"hc_{i}", real=True): h[nh + i] for i in range(nh)}
+        Mf_h = translate(with_h, {**leaves, **dict(zip(csyms, ca.vertsplit(c), strict=True)), **hsyms})
+        xdot_h = ca.cse(ca.vertcat(x[n:], ca.solve(_matrix(Mf_h[: n * n], n, n), ca.vertcat(*Mf_h[n * n:]))))
+        om_ph = translate([e for pair in pairs for e in pair], leaves)
+        harm = ca.Function(f"{spec.name}_harmonics{suffix}", [p],
+                           [ca.vertcat(*om_ph[0::2]), ca.vertcat(*om_ph[1::2])], ["p"], ["omega", "phase"])
+        xdot_harmonic = ca.Function(f"{spec.name}_xdot_harmonic{suffix}", [x, u, t, p, c, h], [xdot_h],
+                                    ["x", u_name, "t", "p", "c", "h"], ["xdot"])
+        functions += [coeffs, xdot_coeffs, harm, xdot_harmonic]
         functions.append(ca.Function(f"{spec.name}_f{suffix}", [x, u, t, p], [ca.cse(f)],
                                      ["x", u_name, "t", "p"], ["f"]))
         if not variant:

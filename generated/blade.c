@@ -7,6 +7,8 @@
  * blade_xdot(x, f0, t, p) -> xdot
  * blade_coeffs(p) -> c
  * blade_xdot_coeffs(x, f0, t, p, c) -> xdot
+ * blade_harmonics(p) -> omega, phase
+ * blade_xdot_harmonic(x, f0, t, p, c, h) -> xdot
  * blade_f(x, f0, t, p) -> f
  * blade_M(x, t, p) -> M
  * blade_energy(x, t, p) -> T, U, h
@@ -48,9 +50,12 @@ extern "C" {
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
+#define casadi_f6 CASADI_PREFIX(f6)
+#define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
+#define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -82,6 +87,7 @@ CASADI_SYMBOL_EXPORT int blade_casadi_real_size(void) { return (int) sizeof(casa
 static const casadi_int casadi_s0[3] = {2, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
 static const casadi_int casadi_s2[3] = {4, 1, 1};
+static const casadi_int casadi_s3[3] = {0, 1, 1};
 
 /* blade_xdot:(x[2],f0,t,p[4])->(xdot[2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -374,8 +380,188 @@ CASADI_SYMBOL_EXPORT int blade_xdot_coeffs_work_bytes(casadi_int *sz_arg, casadi
   return 0;
 }
 
-/* blade_f:(x[2],f0,t,p[4])->(f) */
+/* blade_harmonics:(p[4])->(omega[0],phase[0]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int blade_harmonics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f3(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int blade_harmonics_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void blade_harmonics_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void blade_harmonics_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void blade_harmonics_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int blade_harmonics_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int blade_harmonics_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real blade_harmonics_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* blade_harmonics_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* blade_harmonics_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "omega";
+    case 1: return "phase";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* blade_harmonics_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* blade_harmonics_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    case 1: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int blade_harmonics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int blade_harmonics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* blade_xdot_harmonic:(x[2],f0,t,p[4],c[4],h[0])->(xdot[2]) */
+static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2;
+  a0=arg[0]? arg[0][1] : 0;
+  if (res[0]!=0) res[0][0]=a0;
+  a1=arg[4]? arg[4][1] : 0;
+  a2=arg[1]? arg[1][0] : 0;
+  a1=(a1*a2);
+  a2=arg[4]? arg[4][2] : 0;
+  a2=(a2*a0);
+  a1=(a1+a2);
+  a2=arg[4]? arg[4][3] : 0;
+  a0=arg[0]? arg[0][0] : 0;
+  a2=(a2*a0);
+  a1=(a1+a2);
+  a2=arg[4]? arg[4][0] : 0;
+  a1=(a1/a2);
+  if (res[0]!=0) res[0][1]=a1;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int blade_xdot_harmonic(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f4(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int blade_xdot_harmonic_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void blade_xdot_harmonic_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void blade_xdot_harmonic_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void blade_xdot_harmonic_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int blade_xdot_harmonic_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int blade_xdot_harmonic_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real blade_xdot_harmonic_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* blade_xdot_harmonic_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "f0";
+    case 2: return "t";
+    case 3: return "p";
+    case 4: return "c";
+    case 5: return "h";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* blade_xdot_harmonic_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "xdot";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* blade_xdot_harmonic_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s1;
+    case 3: return casadi_s2;
+    case 4: return casadi_s2;
+    case 5: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* blade_xdot_harmonic_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int blade_xdot_harmonic_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int blade_xdot_harmonic_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* blade_f:(x[2],f0,t,p[4])->(f) */
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2;
   a0=arg[1]? arg[1][0] : 0;
   a1=arg[3]? arg[3][2] : 0;
@@ -397,7 +583,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int blade_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f3(arg, res, iw, w, mem);
+  return casadi_f5(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int blade_f_checkout(void) {
@@ -474,7 +660,7 @@ CASADI_SYMBOL_EXPORT int blade_f_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
 }
 
 /* blade_M:(x[2],t,p[4])->(M) */
-static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0;
   a0=arg[2]? arg[2][0] : 0;
   if (res[0]!=0) res[0][0]=a0;
@@ -482,7 +668,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int blade_M(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f4(arg, res, iw, w, mem);
+  return casadi_f6(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int blade_M_checkout(void) {
@@ -557,7 +743,7 @@ CASADI_SYMBOL_EXPORT int blade_M_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
 }
 
 /* blade_energy:(x[2],t,p[4])->(T,U,h) */
-static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
   a0=5.0000000000000000e-01;
   a1=arg[2]? arg[2][0] : 0;
@@ -584,7 +770,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int blade_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f5(arg, res, iw, w, mem);
+  return casadi_f7(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int blade_energy_checkout(void) {

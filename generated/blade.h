@@ -7,6 +7,8 @@
  * blade_xdot(x, f0, t, p) -> xdot
  * blade_coeffs(p) -> c
  * blade_xdot_coeffs(x, f0, t, p, c) -> xdot
+ * blade_harmonics(p) -> omega, phase
+ * blade_xdot_harmonic(x, f0, t, p, c, h) -> xdot
  * blade_f(x, f0, t, p) -> f
  * blade_M(x, t, p) -> M
  * blade_energy(x, t, p) -> T, U, h
@@ -84,6 +86,42 @@ int blade_xdot_coeffs_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_
 #define blade_xdot_coeffs_SZ_RES 1
 #define blade_xdot_coeffs_SZ_IW 0
 #define blade_xdot_coeffs_SZ_W 0
+int blade_harmonics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int blade_harmonics_checkout(void);
+void blade_harmonics_release(int mem);
+void blade_harmonics_incref(void);
+void blade_harmonics_decref(void);
+casadi_int blade_harmonics_n_in(void);
+casadi_int blade_harmonics_n_out(void);
+casadi_real blade_harmonics_default_in(casadi_int i);
+const char* blade_harmonics_name_in(casadi_int i);
+const char* blade_harmonics_name_out(casadi_int i);
+const casadi_int* blade_harmonics_sparsity_in(casadi_int i);
+const casadi_int* blade_harmonics_sparsity_out(casadi_int i);
+int blade_harmonics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int blade_harmonics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define blade_harmonics_SZ_ARG 1
+#define blade_harmonics_SZ_RES 2
+#define blade_harmonics_SZ_IW 0
+#define blade_harmonics_SZ_W 0
+int blade_xdot_harmonic(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int blade_xdot_harmonic_checkout(void);
+void blade_xdot_harmonic_release(int mem);
+void blade_xdot_harmonic_incref(void);
+void blade_xdot_harmonic_decref(void);
+casadi_int blade_xdot_harmonic_n_in(void);
+casadi_int blade_xdot_harmonic_n_out(void);
+casadi_real blade_xdot_harmonic_default_in(casadi_int i);
+const char* blade_xdot_harmonic_name_in(casadi_int i);
+const char* blade_xdot_harmonic_name_out(casadi_int i);
+const casadi_int* blade_xdot_harmonic_sparsity_in(casadi_int i);
+const casadi_int* blade_xdot_harmonic_sparsity_out(casadi_int i);
+int blade_xdot_harmonic_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int blade_xdot_harmonic_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define blade_xdot_harmonic_SZ_ARG 6
+#define blade_xdot_harmonic_SZ_RES 1
+#define blade_xdot_harmonic_SZ_IW 0
+#define blade_xdot_harmonic_SZ_W 0
 int blade_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int blade_f_checkout(void);
 void blade_f_release(int mem);

@@ -199,7 +199,7 @@ def simulate(
     X, used = run_rk4(model, variant, x0, record.f0, float(record.t[0]), dt, p, backend=backend,
                       progress=progress)
     return SimulationResult(
-        t=record.t.copy(),
+        t=record.t,  # read-only, shared with the record
         states=dict(zip(model.state_names, X, strict=True)),
         load=record,
         model=model.name,

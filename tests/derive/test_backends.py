@@ -163,12 +163,19 @@ def test_backends_agree(model, variant, clib, specs):
     (xdot_c,) = c_eval(clib, f"{model}_xdot{sfx}", [2 * n], x, f0, t, p)
     (c_c,) = c_eval(clib, f"{model}_coeffs{sfx}", [c_vm.shape[1]], p)
     (xdotc_c,) = c_eval(clib, f"{model}_xdot_coeffs{sfx}", [2 * n], x, f0, t, p, c_c)
+    # The harmonics h = [sin(ωt + φ); cos(ωt + φ)] as the integrator supplies them.
+    omega, phase = vm(model, f"{model}_harmonics{sfx}", p)
+    arg = omega * t + phase
+    h = np.hstack([np.sin(arg), np.cos(arg)])
+    (xdoth_vm,) = vm(model, f"{model}_xdot_harmonic{sfx}", x, f0, t, p, c_vm, h)
+    (xdoth_c,) = c_eval(clib, f"{model}_xdot_harmonic{sfx}", [2 * n], x, f0, t, p, c_c, h)
 
     for name, (vm_out, c_out, ref) in {
         "M": (M_vm, M_c, M_ref),
         "f": (f_vm, f_c, f_ref),
         "xdot": (xdot_vm, xdot_c, xdot_ref),
         "xdot_coeffs": (xdotc_vm, xdotc_c, xdot_ref),
+        "xdot_harmonic": (xdoth_vm, xdoth_c, xdot_ref),
     }.items():
         assert_agree(vm_out, ref, f"{model}{sfx} {name}: VM vs lambdify")
         assert_agree(c_out, ref, f"{model}{sfx} {name}: C vs lambdify")
