@@ -63,28 +63,32 @@ def rk4_chunk(xdot: ca.Function, coeffs: ca.Function, harmonics: ca.Function,
 
     F is nu × (n_steps + 1), the load at t0 + k dt for k = 0 … n_steps; X is nx × n_steps, the state
     after each step. The coefficients c = coeffs(p) and the harmonics' rotation constants are computed
-    once per chunk; each step evaluates its harmonics sin/cos(ω t_k + φ) afresh (no recurrence, so no
-    drift). Step k starts at t_k = t0 + k dt, k counted exactly in the accumulator (a running sum
-    t += dt would drift by ~1e-12 s over a 600-s record).
+    once per chunk. Step k starts at t_k = t0 + k dt, k counted exactly in the accumulator (a running
+    sum t += dt would drift by ~1e-12 s over a 600-s record).
     """
     step = rk4_step(xdot)
     nx, nu, npar, nc, nh2 = (xdot.size1_in(i) for i in (0, 1, 3, 4, 5))
     nh = nh2 // 2
-    xa, fa, fb = ca.SX.sym("xa", nx + 1), ca.SX.sym("f_a", nu), ca.SX.sym("f_b", nu)
+    # The accumulator carries [x; k; h]: the step counter and the harmonics at t_k, rotated by ω dt from
+    # step to step. They are evaluated exactly at each chunk start, so the rotation's rounding (~1 ulp a
+    # step) stays below ~5e-13 over a chunk, far under RK4's truncation error; one sincos per harmonic
+    # per chunk instead of per step (the sincos calls dominate a step's cost).
+    xa, fa, fb = ca.SX.sym("xa", nx + 1 + nh2), ca.SX.sym("f_a", nu), ca.SX.sym("f_b", nu)
     t0, dt, p, c = ca.SX.sym("t0"), ca.SX.sym("dt"), ca.SX.sym("p", npar), ca.SX.sym("c", nc)
-    omega, phase, rot = ca.SX.sym("omega", nh), ca.SX.sym("phase", nh), ca.SX.sym("rot", 4 * nh)
+    rot = ca.SX.sym("rot", 4 * nh)
     tk = t0 + xa[nx] * dt
-    h = ca.vertcat(ca.sin(omega * tk + phase), ca.cos(omega * tk + phase))
-    counted = ca.Function("counted", [xa, fa, fb, t0, dt, p, c, omega, phase, rot],
-                          [ca.vertcat(step(xa[:nx], fa, fb, tk, dt, p, c, h, rot), xa[nx] + 1)])
+    h = xa[nx + 1:]
+    counted = ca.Function("counted", [xa, fa, fb, t0, dt, p, c, rot], [ca.vertcat(
+        step(xa[:nx], fa, fb, tk, dt, p, c, h, rot), xa[nx] + 1, _rotate(h, rot[2 * nh: 3 * nh], rot[3 * nh:]))])
     x0 = ca.MX.sym("x0", nx)
     F = ca.MX.sym("F", nu, n_steps + 1)
     T0, DT, P = ca.MX.sym("t0"), ca.MX.sym("dt"), ca.MX.sym("p", npar)
     Om, Ph = harmonics(P)
     Rot = ca.vertcat(ca.cos(Om * DT / 2), ca.sin(Om * DT / 2), ca.cos(Om * DT), ca.sin(Om * DT))
-    per_chunk = (T0, DT, P, coeffs(P), Om, Ph, Rot)
+    h0 = ca.vertcat(ca.sin(Om * T0 + Ph), ca.cos(Om * T0 + Ph))
+    per_chunk = (T0, DT, P, coeffs(P), Rot)
     acc = counted.mapaccum("acc", n_steps)
-    Xa = acc(ca.vertcat(x0, 0), F[:, :-1], F[:, 1:], *(ca.repmat(v, 1, n_steps) for v in per_chunk))
+    Xa = acc(ca.vertcat(x0, 0, h0), F[:, :-1], F[:, 1:], *(ca.repmat(v, 1, n_steps) for v in per_chunk))
     return ca.Function(f"{xdot.name()}_rk4_chunk{n_steps}", [x0, F, T0, DT, P], [Xa[:nx, :]],
                        ["x0", "F", "t0", "dt", "p"], ["X"])
 
