@@ -149,7 +149,7 @@ def _rules(model: Model) -> dict[str, tuple | None]:
     for name in names:
         rule = PARAMETER_RULES.get(name)
         for bound in rule[:2] if rule else ():
-            if isinstance(bound, str) and bound not in names:
+            if isinstance(bound, str) and not set(bound.split("*")) <= set(names):
                 raise ExportError(
                     f"{model.name}: the range of {name} refers to {bound}, which is not a "
                     "parameter of this model (see rollersim.params.PARAMETER_RULES)"
@@ -275,7 +275,7 @@ def _package(model: Model, precision: str, variant: str) -> dict[str, str]:
             f"params->{q['name']}",
             rules[q["name"]],
             f"{upper}_BAD_{q['name'].upper()}",
-            lambda b: f"params->{b}",
+            lambda b: "*".join(f"params->{n}" for n in b.split("*")),
         )
         for q in params
     ]

@@ -75,10 +75,11 @@ class BladeModal:
 
     def __post_init__(self) -> None:
         check_range("blade.m0", self.m0, 0, lo_open=True, unit="kg")
-        check_range("blade.k0", self.k0, 0, lo_open=True, unit="N/m")
+        check_range("blade.Omega", self.Omega, 0, unit="rad/s")
+        # k0 > m0 Ω²: eq. (21) leaves k0 − m0 Ω² as the rotating blade's restoring stiffness.
+        check_range("blade.k0", self.k0, self.m0 * self.Omega**2, lo_open=True, unit="N/m")
         check_range("blade.zeta0", self.zeta0, 0, 1, hi_open=True)
         check_range("blade.L", self.L, 0, lo_open=True, unit="m")
-        check_range("blade.Omega", self.Omega, 0, unit="rad/s")
         check_range("blade.g", self.g, 0, unit="m/s^2")
         check_range("blade.hub_radius", self.hub_radius, 0, self.L, hi_open=True, unit="m")
         if self.x0_origin not in ("hub", "root"):
@@ -88,9 +89,6 @@ class BladeModal:
         check_range("blade.b", self.b, -10 / self.L, 10 / self.L, unit="1/m")
         check_range("blade.m1", self.m1)
         check_range("blade.m2", self.m2, 0)
-        if self.k0 <= self.m0 * self.Omega**2:
-            raise InputError(f"blade.k0 = {self.k0:g} N/m must exceed m0 Ω² = {self.m0 * self.Omega**2:g} N/m "
-                             "(eq. 21: the rotating blade would have no restoring stiffness)")
 
     @property
     def x0_hub(self) -> float:
@@ -214,11 +212,12 @@ class RollerDamper:
 
 
 #: Allowed range of every generated-model parameter by manifest name: (lo, hi, lo_open, hi_open), a bound
-#: being a number or the name of another parameter. The one table behind `check_parameters` and the
-#: validation of exported C packages, so that both accept exactly the same values.
+#: being a number, another parameter's name, or a product of names ("m0*Omega*Omega"). The one table
+#: behind `check_parameters` and the validation of exported C packages, so that both accept exactly the
+#: same values. k0 > m0 Ω²: eq. (21) leaves the rotating blade k0 − Ω² m0 as restoring stiffness.
 PARAMETER_RULES: dict[str, tuple[float | str, float | str, bool, bool]] = {
     "m0": (0.0, math.inf, True, False),
-    "k0": (0.0, math.inf, True, False),
+    "k0": ("m0*Omega*Omega", math.inf, True, False),
     "c0": (0.0, math.inf, False, False),
     "m": (0.0, math.inf, True, False),
     "me": ("m", math.inf, False, False),
@@ -242,8 +241,8 @@ def check_parameters(values: dict[str, float]) -> None:
         if name not in PARAMETER_RULES:
             continue
         lo, hi, lo_open, hi_open = PARAMETER_RULES[name]
-        lo = values[lo] if isinstance(lo, str) else lo
-        hi = values[hi] if isinstance(hi, str) else hi
+        lo = math.prod(values[n] for n in lo.split("*")) if isinstance(lo, str) else lo
+        hi = math.prod(values[n] for n in hi.split("*")) if isinstance(hi, str) else hi
         check_range(f"p.{name}", value, lo, hi, lo_open=lo_open, hi_open=hi_open, unit=UNITS.get(name, ""))
 
 

@@ -215,7 +215,7 @@ def probe_values(rule, values):
     out = [math.nan, math.inf, -math.inf]
     lo, hi, _, _ = rule
     for bound in (lo, hi):
-        b = values[bound] if isinstance(bound, str) else bound
+        b = math.prod(values[n] for n in bound.split("*")) if isinstance(bound, str) else bound  # "m0*Omega*Omega"
         if math.isfinite(b):
             out += [b, math.nextafter(b, -math.inf), math.nextafter(b, math.inf)]
     return out

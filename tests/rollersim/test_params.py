@@ -155,8 +155,8 @@ def test_preset_by_name():
     [
         ({"m0": 0.0}, "blade.m0", "(0, inf] kg"),
         ({"m0": -1.0}, "blade.m0", "(0, inf] kg"),
-        ({"k0": 0.0}, "blade.k0", "(0, inf] N/m"),
-        ({"k0": -5.0}, "blade.k0", "(0, inf] N/m"),
+        ({"k0": 0.0}, "blade.k0", "(2087.23, inf] N/m"),  # the lower bound is m0 Ω² (eq. 21)
+        ({"k0": -5.0}, "blade.k0", "(2087.23, inf] N/m"),
         ({"zeta0": -0.1}, "blade.zeta0", "[0, 1)"),
         ({"zeta0": 1.0}, "blade.zeta0", "[0, 1)"),
         ({"L": 0.0}, "blade.L", "(0, inf] m"),
@@ -183,7 +183,7 @@ def test_blade_rejects_k0_without_rotating_stiffness(blade):
     bound = blade.m0 * blade.Omega**2
     for k0 in (bound, 0.99 * bound, 2000.0):
         msg = _message(dataclasses.replace, blade, k0=k0)
-        _names_field_and_range(msg, "blade.k0", f"must exceed m0 Ω² = {bound:g} N/m")
+        _names_field_and_range(msg, "blade.k0", f"({bound:g}, inf] N/m")
     assert dataclasses.replace(blade, k0=1.001 * bound).k0 == 1.001 * bound
 
 
@@ -389,14 +389,6 @@ def test_valid_dataclasses_pass_check_parameters(blade_kw, damper_args):
     check_parameters(parameter_values(b, None, 1e-3))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=pytest.fail.Exception,
-    reason=(
-        "GAP: BladeModal refuses k0 <= m0 Ω² (no restoring stiffness, rollersim/params.py __post_init__) but "
-        "PARAMETER_RULES / check_parameters - the table behind exported C packages - accept it"
-    ),
-)
 def test_check_parameters_refuses_k0_without_rotating_stiffness(blade, damper):
     values = {**parameter_values(blade, damper, 1e-3), "k0": 0.5 * blade.m0 * blade.Omega**2}
     with pytest.raises(InputError, match="k0"):
