@@ -46,8 +46,9 @@ def blade_kinetic_energy() -> sp.Expr:
     ½∫μ(v2² + v3²) dx3 with v2 = −(Ωx3 + Φq̇), v3 = −ΩΦq and the modal integrals m0 = ∫μΦ²,
     m1 = ∫μx3Φ, m2 = ∫μx3².
     """
-    return sp.Rational(1, 2) * m0 * (q_dot**2 + Omega**2 * q**2) + m1 * Omega * q_dot \
-        + sp.Rational(1, 2) * Omega**2 * m2
+    return (
+        sp.Rational(1, 2) * m0 * (q_dot**2 + Omega**2 * q**2) + m1 * Omega * q_dot + sp.Rational(1, 2) * Omega**2 * m2
+    )
 
 
 def roller_position() -> tuple[sp.Expr, sp.Expr]:
@@ -155,10 +156,10 @@ def models() -> list[ModelSpec]:
         states=(_Q, _THETA, _QD, _THETAD),
         inputs=(_F0,),
         time=_T,
-        params=tuple(_PARAMS[k] for k in
-                     ("m0", "k0", "c0", "me", "m", "Re", "a", "b", "x0", "mu", "Omega", "g", "eps")),
-        options={"friction": {"": "sign(theta_dot)", "smooth": "tanh(theta_dot/eps)"},
-                 "eps_default": EPS_DEFAULT},
+        params=tuple(
+            _PARAMS[k] for k in ("m0", "k0", "c0", "me", "m", "Re", "a", "b", "x0", "mu", "Omega", "g", "eps")
+        ),
+        options={"friction": {"": "sign(theta_dot)", "smooth": "tanh(theta_dot/eps)"}, "eps_default": EPS_DEFAULT},
     )
     blade = ModelSpec(
         name="blade",

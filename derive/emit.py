@@ -141,8 +141,14 @@ class Translator:
 
     def _relational(self, e: sp.Rel) -> ca.SX:
         lhs, rhs = self(e.lhs), self(e.rhs)
-        ops = {sp.StrictLessThan: ca.lt, sp.LessThan: ca.le, sp.StrictGreaterThan: ca.gt,
-               sp.GreaterThan: ca.ge, sp.Eq: ca.eq, sp.Ne: ca.ne}
+        ops = {
+            sp.StrictLessThan: ca.lt,
+            sp.LessThan: ca.le,
+            sp.StrictGreaterThan: ca.gt,
+            sp.GreaterThan: ca.ge,
+            sp.Eq: ca.eq,
+            sp.Ne: ca.ne,
+        }
         return ops[type(e)](lhs, rhs)
 
 
@@ -193,8 +199,9 @@ def hoist(exprs: list[sp.Expr], params: set[sp.Symbol]) -> tuple[list[sp.Expr], 
     return list(index), reduced
 
 
-def harmonics(exprs: list[sp.Expr], t: sp.Symbol, params: set[sp.Symbol]
-              ) -> tuple[list[tuple[sp.Expr, sp.Expr]], list[sp.Expr]]:
+def harmonics(
+    exprs: list[sp.Expr], t: sp.Symbol, params: set[sp.Symbol]
+) -> tuple[list[tuple[sp.Expr, sp.Expr]], list[sp.Expr]]:
     """Replace every sin(ωt + φ) and cos(ωt + φ) with parameter-only ω, φ by the symbols ``hs_i``, ``hc_i``.
 
     A fixed-step integrator then evaluates each harmonic once per step and rotates it exactly to the
@@ -230,7 +237,7 @@ def harmonics(exprs: list[sp.Expr], t: sp.Symbol, params: set[sp.Symbol]
 
 def _matrix(exprs: list[ca.SX], rows: int, cols: int) -> ca.SX:
     """Row-major list → CasADi dense matrix."""
-    return ca.vertcat(*[ca.horzcat(*exprs[i * cols:(i + 1) * cols]) for i in range(rows)])
+    return ca.vertcat(*[ca.horzcat(*exprs[i * cols : (i + 1) * cols]) for i in range(rows)])
 
 
 def build_functions(spec: ModelSpec) -> list[ca.Function]:
@@ -264,45 +271,59 @@ def build_functions(spec: ModelSpec) -> list[ca.Function]:
         coefs, reduced = hoist([*eom.M, *eom.f], set(system.params))
         csyms = [sp.Symbol(f"coef_{i}", real=True) for i in range(len(coefs))]
         c = ca.SX.sym("c", len(coefs))
-        coeffs = ca.Function(f"{spec.name}_coeffs{suffix}", [p], [ca.cse(ca.vertcat(*translate(coefs, leaves)))],
-                             ["p"], ["c"])
+        coeffs = ca.Function(
+            f"{spec.name}_coeffs{suffix}", [p], [ca.cse(ca.vertcat(*translate(coefs, leaves)))], ["p"], ["c"]
+        )
         Mf_c = translate(reduced, {**leaves, **dict(zip(csyms, ca.vertsplit(c), strict=True))})
-        xdot_c = ca.cse(ca.vertcat(x[n:], ca.solve(_matrix(Mf_c[: n * n], n, n), ca.vertcat(*Mf_c[n * n:]))))
-        xdot_coeffs = ca.Function(f"{spec.name}_xdot_coeffs{suffix}", [x, u, t, p, c], [xdot_c],
-                                  ["x", u_name, "t", "p", "c"], ["xdot"])
+        xdot_c = ca.cse(ca.vertcat(x[n:], ca.solve(_matrix(Mf_c[: n * n], n, n), ca.vertcat(*Mf_c[n * n :]))))
+        xdot_coeffs = ca.Function(
+            f"{spec.name}_xdot_coeffs{suffix}", [x, u, t, p, c], [xdot_c], ["x", u_name, "t", "p", "c"], ["xdot"]
+        )
         Mf = translate([*eom.M, *eom.f], leaves)
         M = _matrix(Mf[: n * n], n, n)
-        f = ca.vertcat(*Mf[n * n:])
+        f = ca.vertcat(*Mf[n * n :])
         xdot = ca.cse(ca.vertcat(x[n:], ca.solve(M, f)))
-        functions.append(ca.Function(f"{spec.name}_xdot{suffix}", [x, u, t, p], [xdot],
-                                     ["x", u_name, "t", "p"], ["xdot"]))
+        functions.append(
+            ca.Function(f"{spec.name}_xdot{suffix}", [x, u, t, p], [xdot], ["x", u_name, "t", "p"], ["xdot"])
+        )
         pairs, with_h = harmonics(reduced, sys0.t, set(system.params))
         nh = len(pairs)
         h = ca.SX.sym("h", 2 * nh)
         hsyms = {sp.Symbol(f"hs_{i}", real=True): h[i] for i in range(nh)}
         hsyms |= {sp.Symbol(f"hc_{i}", real=True): h[nh + i] for i in range(nh)}
         Mf_h = translate(with_h, {**leaves, **dict(zip(csyms, ca.vertsplit(c), strict=True)), **hsyms})
-        xdot_h = ca.cse(ca.vertcat(x[n:], ca.solve(_matrix(Mf_h[: n * n], n, n), ca.vertcat(*Mf_h[n * n:]))))
+        xdot_h = ca.cse(ca.vertcat(x[n:], ca.solve(_matrix(Mf_h[: n * n], n, n), ca.vertcat(*Mf_h[n * n :]))))
         om_ph = translate([e for pair in pairs for e in pair], leaves)
-        harm = ca.Function(f"{spec.name}_harmonics{suffix}", [p],
-                           [ca.vertcat(*om_ph[0::2]), ca.vertcat(*om_ph[1::2])], ["p"], ["omega", "phase"])
-        xdot_harmonic = ca.Function(f"{spec.name}_xdot_harmonic{suffix}", [x, u, t, p, c, h], [xdot_h],
-                                    ["x", u_name, "t", "p", "c", "h"], ["xdot"])
+        harm = ca.Function(
+            f"{spec.name}_harmonics{suffix}",
+            [p],
+            [ca.vertcat(*om_ph[0::2]), ca.vertcat(*om_ph[1::2])],
+            ["p"],
+            ["omega", "phase"],
+        )
+        xdot_harmonic = ca.Function(
+            f"{spec.name}_xdot_harmonic{suffix}",
+            [x, u, t, p, c, h],
+            [xdot_h],
+            ["x", u_name, "t", "p", "c", "h"],
+            ["xdot"],
+        )
         functions += [coeffs, xdot_coeffs, harm, xdot_harmonic]
-        functions.append(ca.Function(f"{spec.name}_f{suffix}", [x, u, t, p], [ca.cse(f)],
-                                     ["x", u_name, "t", "p"], ["f"]))
+        functions.append(
+            ca.Function(f"{spec.name}_f{suffix}", [x, u, t, p], [ca.cse(f)], ["x", u_name, "t", "p"], ["f"])
+        )
         if not variant:
             functions.append(ca.Function(f"{spec.name}_M", [x, t, p], [ca.cse(M)], ["x", "t", "p"], ["M"]))
             zero = dict.fromkeys(sorted(inert, key=str), 0)
             energies = [e.subs(zero) for e in (system.T, system.U, jacobi_integral(system))]
             T, U, h = (ca.cse(e) for e in translate(energies, leaves))
-            functions.append(ca.Function(f"{spec.name}_energy", [x, t, p], [T, U, h],
-                                         ["x", "t", "p"], ["T", "U", "h"]))
+            functions.append(ca.Function(f"{spec.name}_energy", [x, t, p], [T, U, h], ["x", "t", "p"], ["T", "U", "h"]))
     return functions
 
 
 def _describe(spec: ModelSpec, functions: list[ca.Function]) -> dict:
     """The manifest's description of arguments and functions (names, units, order, op counts)."""
+
     def quantities(qs):
         return [{"name": s.name, "unit": s.unit, "description": s.description} for s in qs]
 
@@ -327,14 +348,20 @@ def _describe(spec: ModelSpec, functions: list[ca.Function]) -> dict:
 
 def _header_comment(spec: ModelSpec, functions: list[ca.Function]) -> str:
     """A C comment stating every function's argument order and units, for readers of the .c/.h."""
-    lines = [f"/* {spec.name}: {spec.description}", " * Generated by `rollersim derive` from "
-             f"{spec.source}; do not edit.", " *"]
+    lines = [
+        f"/* {spec.name}: {spec.description}",
+        f" * Generated by `rollersim derive` from {spec.source}; do not edit.",
+        " *",
+    ]
     lines.append(" * x  = [" + ", ".join(f"{s.name} ({s.unit})" for s in spec.states) + "]")
     lines.append(" * " + ", ".join(f"{s.name} ({s.unit})" for s in spec.inputs) + f"; t ({spec.time.unit})")
     lines.append(" * p  = [" + ", ".join(f"{s.name} ({s.unit})" for s in spec.params) + "]")
     lines.extend(
-        f" * {fn.name()}(" + ", ".join(fn.name_in(i) for i in range(fn.n_in())) + ") -> "
-        + ", ".join(fn.name_out(i) for i in range(fn.n_out())) for fn in functions
+        f" * {fn.name()}("
+        + ", ".join(fn.name_in(i) for i in range(fn.n_in()))
+        + ") -> "
+        + ", ".join(fn.name_out(i) for i in range(fn.n_out()))
+        for fn in functions
     )
     lines.append(" */\n")
     return "\n".join(lines)
@@ -370,8 +397,11 @@ def emit(spec: ModelSpec, root: Path, out_dir: Path | None = None) -> dict:
         data = {
             "schema": manifest.SCHEMA,
             "derivation": {"sources": entries, "options": spec.options, "sha256": digest},
-            "versions": {"sympy": sp.__version__, "casadi": ca.__version__,
-                         "python": ".".join(platform.python_version_tuple()[:2])},
+            "versions": {
+                "sympy": sp.__version__,
+                "casadi": ca.__version__,
+                "python": ".".join(platform.python_version_tuple()[:2]),
+            },
             "artefacts": {nm: manifest.file_sha256(tmp / nm) for nm in names},
             **_describe(spec, functions),
         }

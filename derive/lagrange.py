@@ -58,8 +58,9 @@ class LagrangianSystem:
     def __post_init__(self) -> None:
         n = len(self.q)
         if not (len(self.qd) == len(self.Q) == n):
-            raise ValueError(f"{self.name}: q, qd and Q need one entry per coordinate; got {n}, "
-                             f"{len(self.qd)}, {len(self.Q)}")
+            raise ValueError(
+                f"{self.name}: q, qd and Q need one entry per coordinate; got {n}, {len(self.qd)}, {len(self.Q)}"
+            )
         if self.U.has(*self.qd):
             raise ValueError(f"{self.name}: U must not depend on the rates q̇")
         known = {self.t, *self.q, *self.qd, *self.params, *self.inputs}
@@ -123,7 +124,8 @@ def jacobi_integral(system: LagrangianSystem) -> sp.Expr:
     return sum(qdi * sp.diff(L, qdi) for qdi in system.qd) - L
 
 
-def time_derivative(expr: sp.Expr, coords: tuple[sp.Symbol, ...], rates: tuple[sp.Symbol, ...],
-                    t: sp.Symbol) -> sp.Expr:
+def time_derivative(
+    expr: sp.Expr, coords: tuple[sp.Symbol, ...], rates: tuple[sp.Symbol, ...], t: sp.Symbol
+) -> sp.Expr:
     """Total time derivative of expr(q, t) by the chain rule: Σ ∂expr/∂qᵢ q̇ᵢ + ∂expr/∂t."""
     return sum(sp.diff(expr, c) * r for c, r in zip(coords, rates, strict=True)) + sp.diff(expr, t)

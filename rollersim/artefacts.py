@@ -94,8 +94,9 @@ def verify(name: str, directory: Path | None = None) -> dict:
         raise StaleArtefactError(str(exc)) from exc
     problems = manifest.problems(data, directory, _derive_root(), ca.__version__)
     if problems:
-        raise StaleArtefactError("; ".join(problems) + ". Regenerate with `rollersim derive` "
-                                 "(or `python -m derive`) and commit generated/.")
+        raise StaleArtefactError(
+            "; ".join(problems) + ". Regenerate with `rollersim derive` (or `python -m derive`) and commit generated/."
+        )
     return data
 
 
@@ -145,11 +146,11 @@ def compile_library(fn: ca.Function) -> Path | None:
         cg.add(fn)
         cg.generate(tmp + os.sep)
         lib = Path(tmp) / "lib.so"
-        proc = subprocess.run([*cc, *CFLAGS, str(src), "-o", str(lib), "-lm"],
-                              capture_output=True, text=True, check=False)
+        proc = subprocess.run(
+            [*cc, *CFLAGS, str(src), "-o", str(lib), "-lm"], capture_output=True, text=True, check=False
+        )
         if proc.returncode != 0:
-            warnings.warn(f"compiling {fn.name()} failed, running in CasADi's VM:\n{proc.stderr[-2000:]}",
-                          stacklevel=2)
+            warnings.warn(f"compiling {fn.name()} failed, running in CasADi's VM:\n{proc.stderr[-2000:]}", stacklevel=2)
             return None
         os.replace(lib, target)  # atomic: a concurrent reader sees no library or the whole one
     return target

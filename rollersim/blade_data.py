@@ -261,9 +261,7 @@ class BladeStructure:
 
         coeffs = _readonly(self.edge_mode_coeffs, "edge_mode_coeffs")
         if coeffs.size != _N_MODE_COEFFS:
-            raise InputError(
-                f"edge_mode_coeffs has {coeffs.size} values; it must have {_N_MODE_COEFFS} (x^2..x^6)"
-            )
+            raise InputError(f"edge_mode_coeffs has {coeffs.size} values; it must have {_N_MODE_COEFFS} (x^2..x^6)")
         problem = _mode_sum_problem(coeffs, "edge_mode_coeffs")
         if problem is not None:
             raise InputError(problem)
@@ -345,9 +343,7 @@ def _keyword(path: Path, index: dict, spec: _Spec) -> tuple[float, int]:
         )
     if len(hits) > 1:
         lines = ", ".join(str(number) for number, _ in hits)
-        raise InputError(
-            f"{path}, lines {lines}: keyword {spec.name} appears {len(hits)} times; it must appear once"
-        )
+        raise InputError(f"{path}, lines {lines}: keyword {spec.name} appears {len(hits)} times; it must appear once")
     number, token = hits[0]
     return spec.parse(token, _where(path, number)), number
 
@@ -412,9 +408,7 @@ def _find_table(path: Path, lines: list[str], after: int) -> tuple[int, list[str
     )
 
 
-def parse_elastodyn_blade(
-    path, *, hub_radius: float, tip_radius: float, source: str | None = None
-) -> BladeStructure:
+def parse_elastodyn_blade(path, *, hub_radius: float, tip_radius: float, source: str | None = None) -> BladeStructure:
     """Parse an ElastoDyn individual-blade input file.
 
     The file gives BlFract only, so the caller supplies the radii (from `parse_elastodyn_main`). The
@@ -458,9 +452,7 @@ def parse_elastodyn_blade(
     columns = {key: np.empty(n_stations) for key in _ED_COLUMNS}
     for i in range(n_stations):
         number = first_row + i
-        shape = (
-            f"row {i + 1} of NBlInpSt = {n_stations} (line {n_line}), {len(names)} columns {' '.join(names)}"
-        )
+        shape = f"row {i + 1} of NBlInpSt = {n_stations} (line {n_line}), {len(names)} columns {' '.join(names)}"
         if number > len(lines):
             raise InputError(f"{path}: file ends at line {len(lines)} before table {shape}")
         tokens = lines[number - 1].split()
@@ -613,9 +605,7 @@ def load_blade_csv(path) -> BladeStructure:
             if key in (*_CSV_SCALARS, "edge_mode_coeffs", "source"):
                 if key in scalars:
                     first = scalars[key][0]
-                    raise InputError(
-                        f"{_where(path, number)}: {key} already given on line {first}; give it once"
-                    )
+                    raise InputError(f"{_where(path, number)}: {key} already given on line {first}; give it once")
                 scalars[key] = (number, match.group(2))
             continue
         cells = [cell.strip() for cell in stripped.split(",")]
@@ -626,9 +616,7 @@ def load_blade_csv(path) -> BladeStructure:
 
     def scalar(key: str, allowed: str) -> tuple[int, str]:
         if key not in scalars:
-            raise InputError(
-                f"{path}: scalar '# {key} = ...' not found in the comment header; allowed: {allowed}"
-            )
+            raise InputError(f"{path}: scalar '# {key} = ...' not found in the comment header; allowed: {allowed}")
         return scalars[key]
 
     values = {}
@@ -652,13 +640,9 @@ def load_blade_csv(path) -> BladeStructure:
     duplicated = sorted({name for name in names if names.count(name) > 1})
     if missing or duplicated:
         problem = f"lacks {', '.join(missing)}" if missing else f"repeats {', '.join(duplicated)}"
-        raise InputError(
-            f"{_where(path, header_line)}: the header row {problem}; required: {', '.join(_CSV_COLUMNS)}"
-        )
+        raise InputError(f"{_where(path, header_line)}: the header row {problem}; required: {', '.join(_CSV_COLUMNS)}")
     if len(rows) < 2:
-        raise InputError(
-            f"{path}: {len(rows)} station row(s) after the header; the allowed number is [2, inf)"
-        )
+        raise InputError(f"{path}: {len(rows)} station row(s) after the header; the allowed number is [2, inf)")
     columns = {name: np.empty(len(rows)) for name in _CSV_COLUMNS}
     for i, (number, cells) in enumerate(rows):
         if len(cells) != len(names):

@@ -25,6 +25,7 @@ def _progress(what: str):
         elif pct // 25 not in shown and (pct % 25 == 0 or pct // 25 > max(shown, default=-1)):
             shown.add(pct // 25)
             print(f"{what}: {pct} %", file=sys.stderr, flush=True)
+
     return report
 
 
@@ -35,17 +36,28 @@ def _simulate(args: argparse.Namespace) -> int:
     from rollersim.simulate import simulate  # noqa: PLC0415
 
     blade = params.preset(args.preset, x0=args.x0, x0_origin=args.x0_origin)
-    damper = params.RollerDamper.from_tuning(blade, args.mass_ratio, args.freq_ratio, args.mu,
-                                             layout=args.layout, r=args.r)
+    damper = params.RollerDamper.from_tuning(
+        blade, args.mass_ratio, args.freq_ratio, args.mu, layout=args.layout, r=args.r
+    )
     if args.load == "synthetic":
         load = synthetic_load(args.t_end, args.dt, omega0=blade.omega0, Omega=blade.Omega, seed=args.seed)
     else:
         load = read_load(args.load)
     dt = args.dt if args.load == "synthetic" else None
     # Everything is computed before anything is written: a bad input leaves no output file.
-    runs = [simulate(blade, None, load, dt=dt, progress=_progress("uncontrolled"), backend=args.backend),
-            simulate(blade, damper, load, dt=dt, friction=args.friction, eps=args.eps,
-                     progress=_progress("controlled"), backend=args.backend)]
+    runs = [
+        simulate(blade, None, load, dt=dt, progress=_progress("uncontrolled"), backend=args.backend),
+        simulate(
+            blade,
+            damper,
+            load,
+            dt=dt,
+            friction=args.friction,
+            eps=args.eps,
+            progress=_progress("controlled"),
+            backend=args.backend,
+        ),
+    ]
     eta = analysis.reduction_ratio(runs[1], runs[0])
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -58,8 +70,10 @@ def _simulate(args: argparse.Namespace) -> int:
                 ds.to_dataframe().to_csv(tmp)
     png = plots.plot_response(runs, out / "response.png", omega0=blade.omega0, Omega=blade.Omega)
     print(f"blade {blade.name}: omega0 = {blade.omega0:.4f} rad/s, x0 = {blade.x0_hub:g} m from the hub centre")
-    print(f"damper: m = {damper.m:.4g} kg, me = {damper.me:.4g} kg, Re = {damper.Re:.4f} m, mu = {damper.mu:g}, "
-          f"omega_d = {damper.omega_d(blade):.4f} rad/s")
+    print(
+        f"damper: m = {damper.m:.4g} kg, me = {damper.me:.4g} kg, Re = {damper.Re:.4f} m, mu = {damper.mu:g}, "
+        f"omega_d = {damper.omega_d(blade):.4f} rad/s"
+    )
     print(f"load: {load.label}")
     for run in runs:
         s = run.stats()
@@ -73,8 +87,9 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="rollersim", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="rollersim", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = ap.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("simulate", help="blade with and without the roller damper over a load record")

@@ -255,10 +255,7 @@ def _package(model: Model, precision: str, variant: str) -> dict[str, str]:
 
     def field_doc(q: dict) -> str:
         rng = _range_text(rules[q["name"]])
-        return (
-            f"    {name}_real {q['name']}; /**< {_comment(q['description'])} ({q['unit'] or '-'}); "
-            f"allowed: {rng} */"
-        )
+        return f"    {name}_real {q['name']}; /**< {_comment(q['description'])} ({q['unit'] or '-'}); allowed: {rng} */"
 
     def listing(qs: list[dict]) -> str:
         return ", ".join(f"{q['name']} ({q['unit'] or '-'})" for q in qs)
@@ -373,9 +370,7 @@ def default_out(model: str, precision: str = "double") -> Path:
     return Path("out") / "export-c" / (model + ("-float" if precision == "float" else ""))
 
 
-def export(
-    model: str, out: str | os.PathLike | None = None, *, precision: str = "double", variant: str = ""
-) -> Path:
+def export(model: str, out: str | os.PathLike | None = None, *, precision: str = "double", variant: str = "") -> Path:
     """Export a generated model as a standalone C99 package.
 
     Parameters
@@ -466,8 +461,7 @@ def check_export(directory: str | os.PathLike) -> list[str]:
     changed = sorted(set(current["artefacts"].items()) ^ set(src["artefacts"].items()))
     if changed:
         out.append(
-            f"{name}: generated artefact(s) {', '.join(sorted({f for f, _ in changed}))} changed "
-            "since the export"
+            f"{name}: generated artefact(s) {', '.join(sorted({f for f, _ in changed}))} changed since the export"
         )
     if manifest.file_sha256(current_path) != src["manifest_sha256"] and not out:
         out.append(f"{current_path} changed since the export")

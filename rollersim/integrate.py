@@ -45,20 +45,24 @@ def rk4_step(xdot: ca.Function) -> ca.Function:
     fa, fb = ca.SX.sym("f_a", nu), ca.SX.sym("f_b", nu)
     t, dt, p, c = ca.SX.sym("t"), ca.SX.sym("dt"), ca.SX.sym("p", npar), ca.SX.sym("c", nc)
     h, rot = ca.SX.sym("h", nh2), ca.SX.sym("rot", 4 * nh)
-    h_mid = _rotate(h, rot[:nh], rot[nh: 2 * nh])
-    h_end = _rotate(h, rot[2 * nh: 3 * nh], rot[3 * nh:])
+    h_mid = _rotate(h, rot[:nh], rot[nh : 2 * nh])
+    h_end = _rotate(h, rot[2 * nh : 3 * nh], rot[3 * nh :])
     fm = 0.5 * (fa + fb)
     k1 = xdot(x, fa, t, p, c, h)
     k2 = xdot(x + 0.5 * dt * k1, fm, t + 0.5 * dt, p, c, h_mid)
     k3 = xdot(x + 0.5 * dt * k2, fm, t + 0.5 * dt, p, c, h_mid)
     k4 = xdot(x + dt * k3, fb, t + dt, p, c, h_end)
     x_next = ca.cse(x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
-    return ca.Function(f"{xdot.name()}_rk4", [x, fa, fb, t, dt, p, c, h, rot], [x_next],
-                       ["x", "f_a", "f_b", "t", "dt", "p", "c", "h", "rot"], ["x_next"])
+    return ca.Function(
+        f"{xdot.name()}_rk4",
+        [x, fa, fb, t, dt, p, c, h, rot],
+        [x_next],
+        ["x", "f_a", "f_b", "t", "dt", "p", "c", "h", "rot"],
+        ["x_next"],
+    )
 
 
-def rk4_chunk(xdot: ca.Function, coeffs: ca.Function, harmonics: ca.Function,
-              n_steps: int = CHUNK) -> ca.Function:
+def rk4_chunk(xdot: ca.Function, coeffs: ca.Function, harmonics: ca.Function, n_steps: int = CHUNK) -> ca.Function:
     """``chunk(x0, F, t0, dt, p) -> X``: `n_steps` RK4 steps from t0.
 
     F is nu × (n_steps + 1), the load at t0 + k dt for k = 0 … n_steps; X is nx × n_steps, the state
@@ -77,9 +81,16 @@ def rk4_chunk(xdot: ca.Function, coeffs: ca.Function, harmonics: ca.Function,
     t0, dt, p, c = ca.SX.sym("t0"), ca.SX.sym("dt"), ca.SX.sym("p", npar), ca.SX.sym("c", nc)
     rot = ca.SX.sym("rot", 4 * nh)
     tk = t0 + xa[nx] * dt
-    h = xa[nx + 1:]
-    counted = ca.Function("counted", [xa, fa, fb, t0, dt, p, c, rot], [ca.vertcat(
-        step(xa[:nx], fa, fb, tk, dt, p, c, h, rot), xa[nx] + 1, _rotate(h, rot[2 * nh: 3 * nh], rot[3 * nh:]))])
+    h = xa[nx + 1 :]
+    counted = ca.Function(
+        "counted",
+        [xa, fa, fb, t0, dt, p, c, rot],
+        [
+            ca.vertcat(
+                step(xa[:nx], fa, fb, tk, dt, p, c, h, rot), xa[nx] + 1, _rotate(h, rot[2 * nh : 3 * nh], rot[3 * nh :])
+            )
+        ],
+    )
     x0 = ca.MX.sym("x0", nx)
     F = ca.MX.sym("F", nu, n_steps + 1)
     T0, DT, P = ca.MX.sym("t0"), ca.MX.sym("dt"), ca.MX.sym("p", npar)
@@ -89,14 +100,18 @@ def rk4_chunk(xdot: ca.Function, coeffs: ca.Function, harmonics: ca.Function,
     per_chunk = (T0, DT, P, coeffs(P), Rot)
     acc = counted.mapaccum("acc", n_steps)
     Xa = acc(ca.vertcat(x0, 0, h0), F[:, :-1], F[:, 1:], *(ca.repmat(v, 1, n_steps) for v in per_chunk))
-    return ca.Function(f"{xdot.name()}_rk4_chunk{n_steps}", [x0, F, T0, DT, P], [Xa[:nx, :]],
-                       ["x0", "F", "t0", "dt", "p"], ["X"])
+    return ca.Function(
+        f"{xdot.name()}_rk4_chunk{n_steps}", [x0, F, T0, DT, P], [Xa[:nx, :]], ["x0", "F", "t0", "dt", "p"], ["X"]
+    )
 
 
 @functools.cache
 def _chunk_function(model: Model, variant: str, backend: str) -> tuple[ca.Function | CFunction, str]:
-    fn = rk4_chunk(model.function("xdot_harmonic", variant), model.function("coeffs", variant),
-                   model.function("harmonics", variant))
+    fn = rk4_chunk(
+        model.function("xdot_harmonic", variant),
+        model.function("coeffs", variant),
+        model.function("harmonics", variant),
+    )
     if backend == "compiled":
         lib = compile_library(fn)
         if lib is not None:
@@ -151,15 +166,66 @@ def run_rk4(
         tc = np.array([t0 + k * dt])
         if used == "compiled":
             row = Xt.strides[0]
-            fn([Xt.ctypes.data + k * row, Fp.ctypes.data + k * Fp.strides[0], tc, dt_arr, p],
-               [Xt.ctypes.data + (k + 1) * row])
+            fn(
+                [Xt.ctypes.data + k * row, Fp.ctypes.data + k * Fp.strides[0], tc, dt_arr, p],
+                [Xt.ctypes.data + (k + 1) * row],
+            )
         else:
-            Xt[k + 1: k + 1 + CHUNK] = np.asarray(fn(Xt[k], Fp[k: k + CHUNK + 1].T, tc, dt, p)).T
+            Xt[k + 1 : k + 1 + CHUNK] = np.asarray(fn(Xt[k], Fp[k : k + CHUNK + 1].T, tc, dt, p)).T
         last = min(k + CHUNK, n)
         if not np.all(np.isfinite(Xt[last])):
-            bad = k + 1 + int(np.argmax(~np.all(np.isfinite(Xt[k + 1: last + 1]), axis=1)))
-            raise FloatingPointError(f"the simulation diverged at t = {t0 + bad * dt:g} s "
-                                     f"(non-finite state); reduce dt (now {dt:g} s)")
+            bad = k + 1 + int(np.argmax(~np.all(np.isfinite(Xt[k + 1 : last + 1]), axis=1)))
+            raise FloatingPointError(
+                f"the simulation diverged at t = {t0 + bad * dt:g} s (non-finite state); reduce dt (now {dt:g} s)"
+            )
         if progress is not None:
             progress(c + 1, n_chunks)
     return Xt[: n + 1].T, used  # a view: copying 600 s of states would cost ~10 % of the run
+
+
+def run_reference(
+    model: Model,
+    variant: str,
+    x0: np.ndarray,
+    load: np.ndarray,
+    t0: float,
+    dt: float,
+    p: np.ndarray,
+    *,
+    rtol: float = 1e-12,
+    atol: float = 1e-14,
+) -> np.ndarray:
+    """Adaptive reference solution by CasADi's CVODES (variable-order Adams), for verification.
+
+    The load between samples is the same piecewise-linear f0 that `run_rk4` integrates, so the two
+    solve the same ODE and differ only by RK4's truncation error. CVODES restarts at every sample,
+    where the load's slope jumps (one run across the kinks reached only 2e-5 relative at rtol 1e-12);
+    the intervals run as one `mapaccum` call. Measured on 20 s of a resonant, undamped case against RK4
+    at dt/64: 2.9e-7 relative at the default tolerances. Use the smooth friction variant: sign(θ̇) is
+    discontinuous and stalls any error-controlled step size at every stick of the roller.
+
+    Returns
+    -------
+    X : ndarray, shape (nx, n + 1)
+        States at t0, t0 + dt, …
+    """
+    xdot = model.function("xdot", variant)
+    nx, nu, npar = xdot.size1_in(0), xdot.size1_in(1), xdot.size1_in(3)
+    x, s = ca.SX.sym("x", nx), ca.SX.sym("s")  # s: time within the interval, 0 … dt
+    fa, fb, ta, h, pp = (ca.SX.sym(n, k) for n, k in (("f_a", nu), ("f_b", nu), ("t_a", 1), ("h", 1), ("p", npar)))
+    ode = {"x": x, "t": s, "p": ca.vertcat(fa, fb, ta, h, pp), "ode": xdot(x, fa + (fb - fa) * s / h, ta + s, pp)}
+    opts = {"abstol": atol, "reltol": rtol, "linear_multistep_method": "adams"}
+    step = ca.integrator("reference", "cvodes", ode, 0.0, dt, opts)
+    F = np.atleast_2d(np.asarray(load, dtype=float))
+    n = F.shape[1] - 1
+    params = np.vstack(
+        [
+            F[:, :-1],
+            F[:, 1:],
+            t0 + dt * np.arange(n)[None, :],
+            np.full((1, n), dt),
+            np.repeat(np.asarray(p, dtype=float)[:, None], n, axis=1),
+        ]
+    )
+    out = step.mapaccum("reference_record", n, ["x0"], ["xf"])(x0=x0, p=params)
+    return np.hstack([np.asarray(x0, dtype=float)[:, None], np.asarray(out["xf"])])

@@ -284,9 +284,7 @@ def synthetic_load(
     noise_std = check_range("noise_std", noise_std, 0.0, math.inf, unit="N")
     lo, hi = _check_band(band, omega0, dt)
 
-    sos = signal.butter(
-        _FILTER_N, [lo * omega0, hi * omega0], btype="bandpass", fs=2 * math.pi / dt, output="sos"
-    )
+    sos = signal.butter(_FILTER_N, [lo * omega0, hi * omega0], btype="bandpass", fs=2 * math.pi / dt, output="sos")
     _, poles, _ = signal.sos2zpk(sos)
     n_warm = math.ceil(math.log(_WARMUP_DECAY) / math.log(float(np.max(np.abs(poles)))))
     impulse = np.zeros(n_warm)
@@ -370,9 +368,7 @@ def _read_csv(path: Path) -> LoadRecord:
             try:
                 value = float(cell)
             except ValueError:
-                raise InputError(
-                    f"{where}, column {column} ({name}): {cell.strip()!r} is not a number"
-                ) from None
+                raise InputError(f"{where}, column {column} ({name}): {cell.strip()!r} is not a number") from None
             if not math.isfinite(value):
                 raise InputError(f"{where}, column {column} ({name}): {cell.strip()!r} must be finite")
             values.append(value)
@@ -406,14 +402,10 @@ def _read_netcdf(path: Path) -> LoadRecord:
         raise InputError(f"{path}: cannot be read as NetCDF ({exc})") from exc
     with ds:
         if "f0" not in ds.variables:
-            raise InputError(
-                f"{path}: no variable 'f0' (edgewise modal load, N); found {sorted(ds.variables)}"
-            )
+            raise InputError(f"{path}: no variable 'f0' (edgewise modal load, N); found {sorted(ds.variables)}")
         time_name = next((n for n in ("t", "time") if n in ds.variables), None)
         if time_name is None:
-            raise InputError(
-                f"{path}: no time variable 't' or coordinate 'time' (s); found {sorted(ds.variables)}"
-            )
+            raise InputError(f"{path}: no time variable 't' or coordinate 'time' (s); found {sorted(ds.variables)}")
         arrays = {}
         for name, unit_ok, unit in ((time_name, _SECONDS, "s"), ("f0", ("N", "newton", "newtons"), "N")):
             var = ds[name]
@@ -427,9 +419,7 @@ def _read_netcdf(path: Path) -> LoadRecord:
             values = np.asarray(var.values, dtype=float)
             bad = np.flatnonzero(~np.isfinite(values))
             if bad.size:
-                raise InputError(
-                    f"{path}: variable {name}, index {bad[0]}: must be finite; got {values[bad[0]]}"
-                )
+                raise InputError(f"{path}: variable {name}, index {bad[0]}: must be finite; got {values[bad[0]]}")
             arrays[name] = values
         t, f0 = arrays[time_name], arrays["f0"]
         if t.size != f0.size:
@@ -518,9 +508,7 @@ def write_load(record: LoadRecord, path: str | os.PathLike) -> Path:
     p = Path(path)
     for key in record.meta:
         if any(c in key for c in ":\r\n") or not key:
-            raise InputError(
-                f"load.meta key {key!r} cannot be written: it must be non-empty, without ':' or newlines"
-            )
+            raise InputError(f"load.meta key {key!r} cannot be written: it must be non-empty, without ':' or newlines")
     if p.suffix.lower() == ".nc":
         import xarray as xr  # noqa: PLC0415  (see _read_netcdf)
 

@@ -59,10 +59,14 @@ def read(path: Path) -> dict:
         schema = data.get("schema") if isinstance(data, dict) else None
         raise ValueError(f"{path}: manifest schema {schema!r}, expected {SCHEMA}; run `rollersim derive`")
     missing = [k for k in REQUIRED if k not in data]
-    if missing or not all(k in data["derivation"] for k in ("sources", "options", "sha256")) \
-            or "casadi" not in data["versions"]:
-        raise ValueError(f"{path}: incomplete manifest (missing {', '.join(missing) or 'nested keys'}); "
-                         "run `rollersim derive`")
+    if (
+        missing
+        or not all(k in data["derivation"] for k in ("sources", "options", "sha256"))
+        or "casadi" not in data["versions"]
+    ):
+        raise ValueError(
+            f"{path}: incomplete manifest (missing {', '.join(missing) or 'nested keys'}); run `rollersim derive`"
+        )
     return data
 
 
@@ -103,12 +107,15 @@ def problems(manifest: dict, generated_dir: Path, root: Path | None, casadi_vers
         else:
             entries, digest = inputs_digest(Path(root), sources, deriv["options"])
             if digest != deriv["sha256"]:
-                changed = [e["path"] for e, old in zip(entries, deriv["sources"], strict=True)
-                           if e["sha256"] != old["sha256"]]
+                changed = [
+                    e["path"] for e, old in zip(entries, deriv["sources"], strict=True) if e["sha256"] != old["sha256"]
+                ]
                 what = ", ".join(changed) if changed else "derivation options"
                 out.append(f"{name}: stale, {what} changed since generation")
     made_with = manifest["versions"]["casadi"]
     if minor(made_with) != minor(casadi_version):
-        out.append(f"{name}: generated with CasADi {made_with}, this is CasADi {casadi_version} "
-                   "(.casadi files are tied to CasADi's version)")
+        out.append(
+            f"{name}: generated with CasADi {made_with}, this is CasADi {casadi_version} "
+            "(.casadi files are tied to CasADi's version)"
+        )
     return out

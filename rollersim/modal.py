@@ -82,9 +82,7 @@ def _check_points(x3, tip_radius: float) -> np.ndarray:
     outside = (x < 0.0) | (x > tip_radius)
     if np.any(outside):
         bad = float(x[outside].flat[0])
-        raise InputError(
-            f"x3 = {bad:g} m is outside the allowed range [0, {tip_radius:g}] m (from the hub centre)"
-        )
+        raise InputError(f"x3 = {bad:g} m is outside the allowed range [0, {tip_radius:g}] m (from the hub centre)")
     return x
 
 
@@ -183,9 +181,7 @@ class EdgewiseMode:
         e = np.clip(np.searchsorted(r, x, side="right") - 1, 0, r.size - 2)
         h = r[e + 1] - r[e]
         s = np.clip((x - r[e]) / h, 0.0, 1.0)
-        dofs = np.stack(
-            (self.node_phi[e], self.node_slope[e], self.node_phi[e + 1], self.node_slope[e + 1]), -1
-        )
+        dofs = np.stack((self.node_phi[e], self.node_slope[e], self.node_phi[e + 1], self.node_slope[e + 1]), -1)
         value = np.where(x < self.hub_radius, 0.0, np.sum(_hermite(s, h, derivative) * dofs, axis=-1))
         return float(value) if value.ndim == 0 else value
 
@@ -204,9 +200,7 @@ class EdgewiseMode:
         return self._interpolate(x3, 1)
 
 
-def edgewise_mode(
-    structure: BladeStructure, Omega: float, n_elements: int = DEFAULT_N_ELEMENTS
-) -> EdgewiseMode:
+def edgewise_mode(structure: BladeStructure, Omega: float, n_elements: int = DEFAULT_N_ELEMENTS) -> EdgewiseMode:
     """Compute the first edgewise mode of the rotating blade by finite elements.
 
     Parameters
@@ -241,9 +235,7 @@ def edgewise_mode(
     x = 0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * _GAUSS_X
     w = (0.5 * (b - a)[:, None] * _GAUSS_W).ravel()
     x = x.ravel()
-    element = np.clip(
-        np.searchsorted(edges, np.repeat(0.5 * (a + b), _GAUSS_X.size), side="right") - 1, 0, n - 1
-    )
+    element = np.clip(np.searchsorted(edges, np.repeat(0.5 * (a + b), _GAUSS_X.size), side="right") - 1, 0, n - 1)
     h = edges[element + 1] - edges[element]
     s = (x - edges[element]) / h
 
@@ -270,9 +262,7 @@ def edgewise_mode(
     # and the round-off in the lowest eigenvalue (measured against the Rayleigh quotient on the NREL blade)
     # drops from 7e-8 to 2e-10 at 64 elements and from 2e-3 to 1e-6 at 1024.
     free = slice(2, None)
-    inverse, vectors = scipy.linalg.eigh(
-        mass[free, free], stiffness[free, free], subset_by_index=[size - 3, size - 3]
-    )
+    inverse, vectors = scipy.linalg.eigh(mass[free, free], stiffness[free, free], subset_by_index=[size - 3, size - 3])
     u = np.concatenate(([0.0, 0.0], vectors[:, 0]))
     u /= u[-2]  # Φ(tip) = 1
 

@@ -144,8 +144,17 @@ class RollerDamper:
             raise InputError(f"damper.layout = {self.layout!r}; allowed: ball, cylinder, flywheel, equivalent")
 
     @classmethod
-    def from_layout(cls, layout: Layout, m: float, r: float, R: float, mu: float, *,
-                    alpha: float | None = None, R0: float | None = None) -> RollerDamper:
+    def from_layout(
+        cls,
+        layout: Layout,
+        m: float,
+        r: float,
+        R: float,
+        mu: float,
+        *,
+        alpha: float | None = None,
+        R0: float | None = None,
+    ) -> RollerDamper:
         """A roller of given geometry: J by Fig. 4, then me and Re by eq. (8).
 
         Parameters
@@ -176,9 +185,18 @@ class RollerDamper:
         return cls(m=m, me=me, Re=Re, mu=mu, layout=layout, r=r, R=R)
 
     @classmethod
-    def from_tuning(cls, blade: BladeModal, mass_ratio: float, freq_ratio: float, mu: float, *,
-                    layout: Layout = "ball", r: float | None = None, alpha: float | None = None,
-                    R0: float | None = None) -> RollerDamper:
+    def from_tuning(
+        cls,
+        blade: BladeModal,
+        mass_ratio: float,
+        freq_ratio: float,
+        mu: float,
+        *,
+        layout: Layout = "ball",
+        r: float | None = None,
+        alpha: float | None = None,
+        R0: float | None = None,
+    ) -> RollerDamper:
         """A roller tuned to the blade: m = (m/m0) m0 and Re = x0 Ω² / ωd² with ωd = (ωd/ω0) ω0 (eq. 24).
 
         Parameters
@@ -197,8 +215,10 @@ class RollerDamper:
         omega_d = freq_ratio * blade.omega0
         Re = blade.x0_hub * blade.Omega**2 / omega_d**2  # eq. (24)
         if Re >= blade.x0_hub:
-            raise InputError(f"damper.Re = {Re:g} m from eq. (24) must be < x0 = {blade.x0_hub:g} m; "
-                             f"raise freq_ratio above {math.sqrt(blade.Omega**2) / blade.omega0:g}")
+            raise InputError(
+                f"damper.Re = {Re:g} m from eq. (24) must be < x0 = {blade.x0_hub:g} m; "
+                f"raise freq_ratio above {math.sqrt(blade.Omega**2) / blade.omega0:g}"
+            )
         if r is None:
             if layout != "ball":
                 raise InputError(f"damper.r is required for a {layout} layout")
@@ -231,8 +251,21 @@ PARAMETER_RULES: dict[str, tuple[float | str, float | str, bool, bool]] = {
     "eps": (0.0, math.inf, True, False),
 }
 
-UNITS = {"m0": "kg", "k0": "N/m", "c0": "N s/m", "m": "kg", "me": "kg", "Re": "m", "a": "", "b": "1/m",
-         "x0": "m", "mu": "", "Omega": "rad/s", "g": "m/s^2", "eps": "rad/s"}
+UNITS = {
+    "m0": "kg",
+    "k0": "N/m",
+    "c0": "N s/m",
+    "m": "kg",
+    "me": "kg",
+    "Re": "m",
+    "a": "",
+    "b": "1/m",
+    "x0": "m",
+    "mu": "",
+    "Omega": "rad/s",
+    "g": "m/s^2",
+    "eps": "rad/s",
+}
 
 
 def check_parameters(values: dict[str, float]) -> None:
@@ -254,8 +287,17 @@ def check_pair(blade: BladeModal, damper: RollerDamper) -> None:
 
 def parameter_values(blade: BladeModal, damper: RollerDamper | None, eps: float) -> dict[str, float]:
     """Every parameter a generated model may ask for, by its manifest name."""
-    values = {"m0": blade.m0, "k0": blade.k0, "c0": blade.c0, "a": blade.a, "b": blade.b,
-              "x0": blade.x0_hub, "Omega": blade.Omega, "g": blade.g, "eps": eps}
+    values = {
+        "m0": blade.m0,
+        "k0": blade.k0,
+        "c0": blade.c0,
+        "a": blade.a,
+        "b": blade.b,
+        "x0": blade.x0_hub,
+        "Omega": blade.Omega,
+        "g": blade.g,
+        "eps": eps,
+    }
     if damper is not None:
         check_pair(blade, damper)
         values |= {"me": damper.me, "m": damper.m, "Re": damper.Re, "mu": damper.mu}
@@ -273,8 +315,13 @@ def _damper_radius(x0: float, origin: Origin, hub_radius: float, tip_radius: flo
     if origin not in ("hub", "root"):
         raise InputError(f"blade.x0_origin = {origin!r}; allowed: 'hub', 'root'")
     shift = hub_radius if origin == "root" else 0.0
-    check_range(f"blade.x0 (from the {'blade root' if shift else 'hub centre'})", x0, hub_radius - shift,
-                tip_radius - shift, unit="m")
+    check_range(
+        f"blade.x0 (from the {'blade root' if shift else 'hub centre'})",
+        x0,
+        hub_radius - shift,
+        tip_radius - shift,
+        unit="m",
+    )
     return x0 + shift
 
 
@@ -291,9 +338,18 @@ def paper(x0: float = 45.0, x0_origin: Origin = "hub") -> BladeModal:
     s = nrel5mw_blade()
     xh = _damper_radius(x0, x0_origin, s.hub_radius, s.tip_radius)
     m1, m2 = _blade_integrals(s.edge_mode_polynomial, s.r, s.mass_density)
-    return BladeModal(**PAPER_TABLE1, Omega=OMEGA_RATED, x0=x0,
-                      a=float(s.edge_mode_polynomial(xh)), b=float(s.edge_mode_polynomial_slope(xh)),
-                      m1=m1, m2=m2, x0_origin=x0_origin, hub_radius=s.hub_radius, name="paper")
+    return BladeModal(
+        **PAPER_TABLE1,
+        Omega=OMEGA_RATED,
+        x0=x0,
+        a=float(s.edge_mode_polynomial(xh)),
+        b=float(s.edge_mode_polynomial_slope(xh)),
+        m1=m1,
+        m2=m2,
+        x0_origin=x0_origin,
+        hub_radius=s.hub_radius,
+        name="paper",
+    )
 
 
 def nrel5mw(x0: float = 45.0, x0_origin: Origin = "hub", Omega: float = OMEGA_RATED) -> BladeModal:
@@ -304,9 +360,22 @@ def nrel5mw(x0: float = 45.0, x0_origin: Origin = "hub", Omega: float = OMEGA_RA
     s = nrel5mw_blade()
     xh = _damper_radius(x0, x0_origin, s.hub_radius, s.tip_radius)
     mode = edgewise_mode(s, Omega)
-    return BladeModal(m0=mode.m0, k0=mode.k0, zeta0=mode.damping_ratio, L=mode.tip_radius, Omega=Omega,
-                      g=9.81, x0=x0, a=float(mode.phi(xh)), b=float(mode.phi_slope(xh)), m1=mode.m1,
-                      m2=mode.m2, x0_origin=x0_origin, hub_radius=mode.hub_radius, name="nrel5mw")
+    return BladeModal(
+        m0=mode.m0,
+        k0=mode.k0,
+        zeta0=mode.damping_ratio,
+        L=mode.tip_radius,
+        Omega=Omega,
+        g=9.81,
+        x0=x0,
+        a=float(mode.phi(xh)),
+        b=float(mode.phi_slope(xh)),
+        m1=mode.m1,
+        m2=mode.m2,
+        x0_origin=x0_origin,
+        hub_radius=mode.hub_radius,
+        name="nrel5mw",
+    )
 
 
 PRESETS = {"paper": paper, "nrel5mw": nrel5mw}

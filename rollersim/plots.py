@@ -38,8 +38,7 @@ def _checked(results) -> list:
                 continue
             if np.size(value) != n:
                 raise InputError(
-                    f"results[{i}].{attr} has {np.size(value)} samples but results[{i}].t has {n}; "
-                    "they must be equal"
+                    f"results[{i}].{attr} has {np.size(value)} samples but results[{i}].t has {n}; they must be equal"
                 )
             check_finite(f"results[{i}].{attr}", value)
     return items

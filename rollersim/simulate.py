@@ -96,9 +96,14 @@ class SimulationResult:
 
         data = {n: ("t", v, {"units": self.units.get(n, "")}) for n, v in self.states.items()}
         data["f0"] = ("t", self.load.f0, {"units": "N", "long_name": self.load.label})
-        attrs = {"model": self.model, "backend": self.backend, "label": self.label,
-                 "load_label": self.load.label, "load_synthetic": int(self.load.synthetic),
-                 **{f"p_{k}": v for k, v in self.params.items()}}
+        attrs = {
+            "model": self.model,
+            "backend": self.backend,
+            "label": self.label,
+            "load_label": self.load.label,
+            "load_synthetic": int(self.load.synthetic),
+            **{f"p_{k}": v for k, v in self.params.items()},
+        }
         return xr.Dataset(data, coords={"t": ("t", self.t, {"units": "s"})}, attrs=attrs)
 
 
@@ -186,9 +191,11 @@ def simulate(
     omega_max = max_frequency(model, p, variant)
     if not dt < RK4_STABILITY / omega_max:
         why = " (dominated by tanh(θ̇/ε): a larger eps relaxes it)" if variant == "smooth" else ""
-        raise InputError(f"dt = {dt:g} s is outside the allowed range (0, {RK4_STABILITY / omega_max:.4g}) s: "
-                         f"RK4 is unstable for dt·|λ| ≥ 2√2 and the model linearised at rest has "
-                         f"|λ|max = {omega_max:.4g} rad/s{why}")
+        raise InputError(
+            f"dt = {dt:g} s is outside the allowed range (0, {RK4_STABILITY / omega_max:.4g}) s: "
+            f"RK4 is unstable for dt·|λ| ≥ 2√2 and the model linearised at rest has "
+            f"|λ|max = {omega_max:.4g} rad/s{why}"
+        )
 
     nx = len(model.state_names)
     x0 = np.zeros(nx) if initial is None else np.asarray(initial, dtype=float)
@@ -196,8 +203,7 @@ def simulate(
         raise InputError(f"initial must hold {nx} values ({', '.join(model.state_names)}); got {x0.shape}")
     check_finite("initial", x0)
 
-    X, used = run_rk4(model, variant, x0, record.f0, float(record.t[0]), dt, p, backend=backend,
-                      progress=progress)
+    X, used = run_rk4(model, variant, x0, record.f0, float(record.t[0]), dt, p, backend=backend, progress=progress)
     return SimulationResult(
         t=record.t,  # read-only, shared with the record
         states=dict(zip(model.state_names, X, strict=True)),

@@ -88,9 +88,7 @@ def test_copy_cli_is_current(tmp_repo):
     assert str(tmp_repo / "generated") in proc.stdout  # the copy's own derive/ and generated/ were used
 
 
-@pytest.mark.parametrize(
-    "source", ["derive/blade_roller.py", "derive/lagrange.py", "derive/emit.py", "derive/spec.py"]
-)
+@pytest.mark.parametrize("source", ["derive/blade_roller.py", "derive/lagrange.py", "derive/emit.py", "derive/spec.py"])
 def test_edited_source_is_stale(tmp_repo, source):
     path = tmp_repo / source
     path.write_text(path.read_text() + "\n# an edit\n")
@@ -120,9 +118,7 @@ def flip_byte(path, offset):
     path.write_bytes(bytes(data))
 
 
-@pytest.mark.parametrize(
-    "artefact", ["blade_roller.c", "blade_roller.h", "blade_roller.casadi", "blade.casadi"]
-)
+@pytest.mark.parametrize("artefact", ["blade_roller.c", "blade_roller.h", "blade_roller.casadi", "blade.casadi"])
 def test_edited_artefact_byte_is_reported(tmp_repo, artefact, capsys):
     gen = tmp_repo / "generated"
     path = gen / artefact
@@ -190,9 +186,7 @@ def test_other_casadi_patch_is_accepted(tmp_repo):
 def test_changed_options_are_stale(tmp_repo):
     gen = tmp_repo / "generated"
     rewrite_manifest(gen / "blade_roller.json", derivation__options={"eps_default": 0.5})
-    assert derive_main.check(gen, root=tmp_repo) == [
-        "blade_roller: stale, derivation options changed since generation"
-    ]
+    assert derive_main.check(gen, root=tmp_repo) == ["blade_roller: stale, derivation options changed since generation"]
 
 
 def test_model_names_match_model_modules():
@@ -247,9 +241,7 @@ def test_runtime_refuses_other_casadi_minor(tmp_repo, monkeypatch, fresh_load_ca
 def test_runtime_refuses_missing_or_malformed(tmp_repo, fresh_load_cache):
     gen = tmp_repo / "generated"
     (gen / "blade.json").unlink()
-    with pytest.raises(
-        artefacts.StaleArtefactError, match=r"no generated model 'blade'.*run `rollersim derive`"
-    ):
+    with pytest.raises(artefacts.StaleArtefactError, match=r"no generated model 'blade'.*run `rollersim derive`"):
         artefacts.verify("blade", gen)
     (gen / "blade_roller.json").write_text(json.dumps({"schema": 0}))
     with pytest.raises(artefacts.StaleArtefactError, match=r"schema 0.*run `rollersim derive`"):

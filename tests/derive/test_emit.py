@@ -318,11 +318,7 @@ UPDATE_HINT = (
 
 
 def manifest_counts():
-    return {
-        fn: entry["n_instructions"]
-        for name in MODEL_NAMES
-        for fn, entry in manifest(name)["functions"].items()
-    }
+    return {fn: entry["n_instructions"] for name in MODEL_NAMES for fn, entry in manifest(name)["functions"].items()}
 
 
 def baseline_counts():

@@ -58,9 +58,7 @@ m, ell = sp.symbols("m l", positive=True)
 
 
 def pendulum():
-    return system(
-        "pendulum", [th], [thd], T=m * ell**2 * thd**2 / 2, U=-m * g * ell * sp.cos(th), params=(m, ell, g)
-    )
+    return system("pendulum", [th], [thd], T=m * ell**2 * thd**2 / 2, U=-m * g * ell * sp.cos(th), params=(m, ell, g))
 
 
 def test_pendulum_mass_and_forcing():
@@ -90,9 +88,7 @@ k, c, F = sp.symbols("k c F", real=True)
 
 
 def msd():
-    return system(
-        "msd", [x], [xd], T=m * xd**2 / 2, U=k * x**2 / 2, Q=[F - c * xd], params=(m, k, c), inputs=(F,)
-    )
+    return system("msd", [x], [xd], T=m * xd**2 / 2, U=k * x**2 / 2, Q=[F - c * xd], params=(m, k, c), inputs=(F,))
 
 
 def test_mass_spring_damper():
@@ -112,9 +108,7 @@ def test_moving_support_oscillator_explicit_time_in_momentum():
     # Support displaced by A sin(ωt), x measured from the support: T = ½ m (ẋ + Aω cos ωt)².
     # ∂L/∂ẋ depends on t, so this exercises the −∂²L/∂ẋ∂t term: m ẍ = −k x + m A ω² sin ωt.
     A, w = sp.symbols("A omega", positive=True)
-    s = system(
-        "support", [x], [xd], T=m * (xd + A * w * sp.cos(w * t)) ** 2 / 2, U=k * x**2 / 2, params=(m, k, A, w)
-    )
+    s = system("support", [x], [xd], T=m * (xd + A * w * sp.cos(w * t)) ** 2 / 2, U=k * x**2 / 2, params=(m, k, A, w))
     eom = equations_of_motion(s)
     assert sp.simplify(eom.M[0, 0] - m) == 0
     assert sp.simplify(eom.f[0] - (-k * x + m * A * w**2 * sp.sin(w * t))) == 0
@@ -140,9 +134,7 @@ def double_pendulum():
 def test_double_pendulum_against_hand_derivation():
     eom = equations_of_motion(double_pendulum())
     d = th1 - th2
-    M_hand = sp.Matrix(
-        [[(m1 + m2) * l1**2, m2 * l1 * l2 * sp.cos(d)], [m2 * l1 * l2 * sp.cos(d), m2 * l2**2]]
-    )
+    M_hand = sp.Matrix([[(m1 + m2) * l1**2, m2 * l1 * l2 * sp.cos(d)], [m2 * l1 * l2 * sp.cos(d), m2 * l2**2]])
     f_hand = sp.Matrix(
         [
             -m2 * l1 * l2 * th2d**2 * sp.sin(d) - (m1 + m2) * g * l1 * sp.sin(th1),
@@ -229,9 +221,7 @@ def test_bead_on_rotating_hoop():
     # Jacobi integral: conserved (L has no net t-dependence) but not T + U (rotating constraint):
     # h = ½ m R² θ̇² − ½ m R² Ω² sin²θ − m g R cos θ.
     h = jacobi_integral(s)
-    assert is_zero(
-        h - (m * R**2 * thd**2 / 2 - m * R**2 * Om**2 * sp.sin(th) ** 2 / 2 - m * g * R * sp.cos(th))
-    )
+    assert is_zero(h - (m * R**2 * thd**2 / 2 - m * R**2 * Om**2 * sp.sin(th) ** 2 / 2 - m * g * R * sp.cos(th)))
     assert nonzero_somewhere(h - (s.T + s.U))
 
 

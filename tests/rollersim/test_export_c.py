@@ -39,9 +39,7 @@ def write_load(path, f0, dt=DT, header="t,f0"):
 
 
 def run(exe, params_csv, load_csv):
-    return subprocess.run(
-        [str(exe), str(params_csv), str(load_csv)], capture_output=True, text=True, check=False
-    )
+    return subprocess.run([str(exe), str(params_csv), str(load_csv)], capture_output=True, text=True, check=False)
 
 
 def read_traj(stdout):
@@ -311,10 +309,7 @@ def test_export_records_its_sources_and_is_deterministic(case, tmp_path):
     ):
         assert needle in readme
     header = (folder / f"{NAME}.h").read_text()
-    assert (
-        "blade_roller_real Re; /**< equivalent pendulum length R - r (eq. 8) (m); allowed: (0, x0) */"
-        in header
-    )
+    assert "blade_roller_real Re; /**< equivalent pendulum length R - r (eq. 8) (m); allowed: (0, x0) */" in header
     assert "BLADE_ROLLER_BAD_RE," in header
 
 

@@ -163,11 +163,7 @@ def test_defaults_expected_sdof_std_matches_target():
     sos = signal.butter(4, [0.7 * OMEGA0, 1.3 * OMEGA0], btype="bandpass", fs=fs, output="sos")
     w, h = signal.sosfreqz(sos, worN=400_000, fs=fs)
     gain = 1.0 / np.abs(K_EFF - M0 * w**2 + 1j * C0 * w)
-    var_noise = (
-        loads.DEFAULT_NOISE_STD**2
-        * np.trapezoid(np.abs(h) ** 2 * gain**2, w)
-        / np.trapezoid(np.abs(h) ** 2, w)
-    )
+    var_noise = loads.DEFAULT_NOISE_STD**2 * np.trapezoid(np.abs(h) ** 2 * gain**2, w) / np.trapezoid(np.abs(h) ** 2, w)
     var_1p = (loads.DEFAULT_HARMONIC_1P / (K_EFF - M0 * OMEGA**2)) ** 2 / 2
     assert math.sqrt(var_noise + var_1p) == pytest.approx(TARGET_STD, rel=0.02)
     mean_q = loads.DEFAULT_MEAN / K_EFF
@@ -234,9 +230,7 @@ def test_round_trip(tmp_path, suffix):
 
 
 def test_round_trip_measured_record(tmp_path):
-    r = LoadRecord(
-        t=100.0 + 0.02 * np.arange(50), f0=np.cos(np.arange(50)), label='blade "1"\nrun', synthetic=False
-    )
+    r = LoadRecord(t=100.0 + 0.02 * np.arange(50), f0=np.cos(np.arange(50)), label='blade "1"\nrun', synthetic=False)
     back = read_load(write_load(r, tmp_path / "m.csv"))
     assert np.array_equal(back.f0, r.f0)
     assert (back.label, back.synthetic, back.meta) == (r.label, False, {})

@@ -187,9 +187,7 @@ def test_blade_rejects_k0_without_rotating_stiffness(blade):
     assert dataclasses.replace(blade, k0=1.001 * bound).k0 == 1.001 * bound
 
 
-@pytest.mark.parametrize(
-    "field", ["m0", "k0", "zeta0", "L", "Omega", "g", "x0", "a", "b", "m1", "m2", "hub_radius"]
-)
+@pytest.mark.parametrize("field", ["m0", "k0", "zeta0", "L", "Omega", "g", "x0", "a", "b", "m1", "m2", "hub_radius"])
 def test_blade_rejects_nan_in_every_field(blade, field):
     msg = _message(dataclasses.replace, blade, **{field: NAN})
     _names_field_and_range(msg, f"blade.{field}", "finite")
