@@ -10,15 +10,14 @@ from __future__ import annotations
 import contextlib
 import functools
 import math
-import os
 import re
-import tempfile
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from rollersim.io import atomic_write_text
 from rollersim.validation import InputError, check_finite, check_range
 
 NREL5MW_BLADE_FILE = "NRELOffshrBsline5MW_Blade.dat"
@@ -554,22 +553,7 @@ def write_blade_csv(structure: BladeStructure, path) -> Path:
     pathlib.Path
         The path written.
     """
-    path = Path(path)
-    text = _blade_csv_text(structure)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        # mkstemp creates the file owner-only; a data file should be readable like any other.
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    return path
+    return atomic_write_text(path, _blade_csv_text(structure))
 
 
 def load_blade_csv(path) -> BladeStructure:
