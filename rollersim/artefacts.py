@@ -41,8 +41,11 @@ class StaleArtefactError(RuntimeError):
 
 
 def generated_dir() -> Path:
-    """The artefact folder: ``$ROLLERSIM_GENERATED`` or ``generated/`` of the checkout."""
-    return Path(os.environ.get("ROLLERSIM_GENERATED", REPO_ROOT / "generated"))
+    """The artefact folder: ``$ROLLERSIM_GENERATED``, ``generated/`` of the checkout, or the wheel's copy."""
+    if "ROLLERSIM_GENERATED" in os.environ:
+        return Path(os.environ["ROLLERSIM_GENERATED"])
+    checkout = REPO_ROOT / "generated"
+    return checkout if checkout.is_dir() else Path(__file__).resolve().parent / "generated"
 
 
 def _derive_root() -> Path | None:
