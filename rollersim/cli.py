@@ -130,9 +130,7 @@ def _bench(args: argparse.Namespace) -> int:
     if args.which == "sim2dof":
         bench.sim2dof(t_end=args.t_end, repeat=args.repeat)
     else:
-        from rollersim import export_c  # noqa: PLC0415
-
-        export_c.bench()
+        bench.export_c(repeat=args.repeat)
     return 0
 
 

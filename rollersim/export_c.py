@@ -31,12 +31,9 @@ import math
 import os
 import re
 import secrets
-import shlex
 import shutil
-import subprocess
 import sys
 import tempfile
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -45,8 +42,7 @@ import numpy as np
 
 from rollersim import manifest
 from rollersim.artefacts import Model, StaleArtefactError, generated_dir, load_model, verify
-from rollersim.integrate import run_rk4
-from rollersim.params import PARAMETER_RULES, RollerDamper, paper, parameter_values
+from rollersim.params import PARAMETER_RULES
 from rollersim.validation import InputError
 
 TEMPLATES = Path(__file__).with_name("c_templates")
@@ -90,7 +86,7 @@ class ExportError(RuntimeError):
     """A model cannot be exported as it stands, or a folder is not a rollersim C export."""
 
 
-def _render(template: str, values: dict[str, str]) -> str:
+def render_template(template: str, values: dict[str, str]) -> str:
     """Fill the ``@name@`` placeholders of a template (``@`` clashes with neither C, make nor CMake)."""
     text = (TEMPLATES / template).read_text(encoding="utf-8")
     return _PLACEHOLDER.sub(lambda m: values[m.group(1)], text)
@@ -330,12 +326,12 @@ def _package(model: Model, precision: str, variant: str) -> dict[str, str]:
     }
     files = _casadi_sources(model, coeffs, xdot, precision)
     files |= {
-        f"{name}.h": _render("api.h.in", values),
-        f"{name}.c": _render("api.c.in", values),
-        "main.c": _render("main.c.in", values),
-        "Makefile": _render("Makefile.in", values),
-        "CMakeLists.txt": _render("CMakeLists.txt.in", values),
-        "README.md": _render("README.md.in", values | {"description": m["description"]}),
+        f"{name}.h": render_template("api.h.in", values),
+        f"{name}.c": render_template("api.c.in", values),
+        "main.c": render_template("main.c.in", values),
+        "Makefile": render_template("Makefile.in", values),
+        "CMakeLists.txt": render_template("CMakeLists.txt.in", values),
+        "README.md": render_template("README.md.in", values | {"description": m["description"]}),
     }
     return files
 
@@ -532,104 +528,3 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(f"exported {args.model} ({precision}) to {out}: build with `make -C {out}`; see its README.md")
     return 0
-
-
-def _compile_bench(export_dir: Path, build: Path) -> Path:
-    """Compile the project's bench driver against an export with `CFLAGS`."""
-    record = json.loads((export_dir / EXPORT_MANIFEST).read_text(encoding="utf-8"))
-    name = record["model"]
-    src = build / "bench.c"
-    src.write_text(_render("bench.c.in", {"model": name, "upper": name.upper()}), encoding="utf-8")
-    exe = build / "bench"
-    cc = shlex.split(os.environ.get("CC", "cc"))
-    sources = [src, export_dir / f"{name}_model.c", export_dir / f"{name}.c"]
-    subprocess.run(
-        [*cc, *CFLAGS, "-I", str(export_dir), "-o", str(exe), *map(str, sources), "-lm"],
-        check=True,
-        capture_output=True,
-        text=True,
-    )
-    return exe
-
-
-def bench(n_steps: int = 60000, repeat: int = 5, out: Callable[[str], None] = print) -> dict[str, float]:
-    """Measure steps/s of the exported C (double, float) against the Python runtime's compiled path.
-
-    blade_roller on the paper's blade (Table 1) with the Fig. 11 roller (m/m0 = 0.02, ωd/ω0 = 0.952,
-    μ = 0.031), a seeded synthetic load of `n_steps` steps at dt = 0.01 s. Both sides take the best of
-    `repeat` runs over the whole record: the C inside C (clock_gettime around `{model}_simulate`, built
-    with `CFLAGS`, i.e. -O2), Python around `run_rk4(..., backend="compiled")` (CasADi C at -O3, after a
-    warm-up that compiles or loads the cache).
-
-    Returns
-    -------
-    dict
-        ``steps_per_s_python``, ``steps_per_s_c_double``, ``steps_per_s_c_float``, and
-        ``rel_diff_double`` (C double vs Python) and ``rel_err_float`` (C float vs C double), both by
-        `max_relative_difference`.
-    """
-    from rollersim.loads import synthetic_load  # noqa: PLC0415  (scipy filters: only the bench needs them)
-
-    name, dt = "blade_roller", 0.01
-    blade = paper()
-    damper = RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031)
-    values = parameter_values(blade, damper, eps=1e-3)
-    model = load_model(name)
-    p = np.array([values[n] for n in model.param_names])
-    f0 = synthetic_load(n_steps * dt, dt, omega0=blade.omega0, Omega=blade.Omega, seed=0).f0
-    x0 = np.zeros(len(model.state_names))
-
-    X_py, used = run_rk4(model, "", x0, f0, 0.0, dt, p, backend="compiled")
-    best = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        run_rk4(model, "", x0, f0, 0.0, dt, p, backend="compiled")
-        best = min(best, time.perf_counter() - t0)
-    seconds = {f"Python runtime, {used}": best}
-    trajectories = {}
-    with tempfile.TemporaryDirectory() as tmp_name:
-        tmp = Path(tmp_name)
-        np.append(p, dt).astype(np.float64).tofile(tmp / "params.bin")
-        np.asarray(f0, dtype=np.float64).tofile(tmp / "load.bin")
-        for precision in PRECISIONS:
-            build = tmp / f"build-{precision}"
-            build.mkdir()
-            exe = _compile_bench(export(name, tmp / precision, precision=precision), build)
-            run = subprocess.run(
-                [
-                    str(exe),
-                    str(tmp / "params.bin"),
-                    str(tmp / "load.bin"),
-                    str(n_steps),
-                    str(repeat),
-                    str(build / "traj.bin"),
-                ],
-                check=True,
-                capture_output=True,
-                text=True,
-            )
-            seconds[f"exported C, {precision}"] = float(run.stdout)
-            trajectories[precision] = np.fromfile(build / "traj.bin").reshape(n_steps + 1, -1).T
-    rel_double = max_relative_difference(trajectories["double"], X_py)
-    rel_float = max_relative_difference(trajectories["float"], trajectories["double"])
-
-    ref = next(iter(seconds.values()))
-    out(
-        f"bench export-c: {name}, {n_steps} RK4 steps at dt = {dt:g} s, best of {repeat}; "
-        f"C: cc {' '.join(CFLAGS)}, timed inside C (clock_gettime over the whole record)"
-    )
-    out(f"{'path':<28}{'per run':>12}{'steps/s':>14}{'speed-up':>12}")
-    for label, s in seconds.items():
-        out(f"{label:<28}{1e3 * s:>9.2f} ms{n_steps / s:>14.4g}{ref / s:>11.2f}x")
-    out(
-        f"max relative difference (per state, to its max |value|): C double vs Python {rel_double:.2e}, "
-        f"C float vs C double {rel_float:.2e}"
-    )
-    sps = [n_steps / s for s in seconds.values()]
-    return {
-        "steps_per_s_python": sps[0],
-        "steps_per_s_c_double": sps[1],
-        "steps_per_s_c_float": sps[2],
-        "rel_diff_double": rel_double,
-        "rel_err_float": rel_float,
-    }
