@@ -147,10 +147,6 @@ def main(argv: list[str] | None = None) -> int:
 
         return export_c.main(argv[1:])
     args = _parser().parse_args(argv)
-    if getattr(args, "eps", 0) is None:
-        from rollersim.simulate import EPS_DEFAULT  # noqa: PLC0415
-
-        args.eps = EPS_DEFAULT
     from rollersim.artefacts import StaleArtefactError  # noqa: PLC0415
     from rollersim.validation import InputError  # noqa: PLC0415
 

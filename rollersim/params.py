@@ -285,8 +285,8 @@ def check_pair(blade: BladeModal, damper: RollerDamper) -> None:
         raise InputError(f"damper.Re = {damper.Re:g} m is outside the allowed range (0, x0 = {blade.x0_hub:g}) m")
 
 
-def parameter_values(blade: BladeModal, damper: RollerDamper | None, eps: float) -> dict[str, float]:
-    """Every parameter a generated model may ask for, by its manifest name."""
+def parameter_values(blade: BladeModal, damper: RollerDamper | None, eps: float | None) -> dict[str, float]:
+    """Every parameter a generated model may ask for, by its manifest name (eps left out when None)."""
     values = {
         "m0": blade.m0,
         "k0": blade.k0,
@@ -296,8 +296,9 @@ def parameter_values(blade: BladeModal, damper: RollerDamper | None, eps: float)
         "x0": blade.x0_hub,
         "Omega": blade.Omega,
         "g": blade.g,
-        "eps": eps,
     }
+    if eps is not None:
+        values["eps"] = eps
     if damper is not None:
         check_pair(blade, damper)
         values |= {"me": damper.me, "m": damper.m, "Re": damper.Re, "mu": damper.mu}

@@ -17,8 +17,6 @@ from rollersim.loads import LoadRecord
 from rollersim.params import BladeModal, RollerDamper, parameter_values
 from rollersim.validation import InputError, check_finite, check_range
 
-#: Smoothing rate ε of tanh(θ̇/ε) (rad/s); the reasoning is in derive/blade_roller.py.
-EPS_DEFAULT = 1e-3
 #: RK4 is stable on the imaginary axis for |λ dt| < 2√2.
 RK4_STABILITY = 2 * math.sqrt(2)
 
@@ -142,7 +140,7 @@ def simulate(
     dt: float | None = None,
     t_end: float | None = None,
     friction: str = "sign",
-    eps: float = EPS_DEFAULT,
+    eps: float | None = None,
     initial: np.ndarray | None = None,
     backend: str = "compiled",
     label: str | None = None,
@@ -162,8 +160,9 @@ def simulate(
         Time step and duration (s); default from the record, which must hold round(t_end/dt) + 1 samples.
     friction : {"sign", "smooth"}
         sign(θ̇) exactly (eq. 18) or tanh(θ̇/ε).
-    eps : float
-        ε of the smooth friction (rad/s).
+    eps : float, optional
+        ε of the smooth friction (rad/s); default: the model's own (``eps_default`` in its manifest,
+        reasoned in derive/blade_roller.py).
     initial : array, optional
         Initial state in manifest order (default: at rest, zeros).
     backend : {"compiled", "vm"}
@@ -182,10 +181,13 @@ def simulate(
         raise InputError(f"backend = {backend!r}; allowed: 'compiled', 'vm'")
     if friction not in ("sign", "smooth"):
         raise InputError(f"friction = {friction!r}; allowed: 'sign', 'smooth'")
-    check_range("eps", eps, 0, lo_open=True, unit="rad/s")
+    if eps is not None:
+        check_range("eps", eps, 0, lo_open=True, unit="rad/s")
 
     model = load_model("blade" if damper is None else "blade_roller")
     variant = "smooth" if (friction == "smooth" and damper is not None) else ""
+    if eps is None:
+        eps = model.manifest["derivation"]["options"].get("eps_default")  # None for models without ε
     values = parameter_values(blade, damper, eps)
     p = np.array([values[name] for name in model.param_names])
     omega_max = max_frequency(model, p, variant)
