@@ -26,6 +26,7 @@ import casadi as ca
 import numpy as np
 
 from rollersim import manifest
+from rollersim.validation import UserError
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
@@ -36,7 +37,7 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 CFLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=hidden", "-DGCC_HASCLASSVISIBILITY")
 
 
-class StaleArtefactError(RuntimeError):
+class StaleArtefactError(UserError, RuntimeError):
     """A generated artefact is missing, edited, stale or from another CasADi version."""
 
 
@@ -103,12 +104,30 @@ def verify(name: str, directory: Path | None = None) -> dict:
     return data
 
 
+def _check_signatures(name: str, data: dict, fns: dict[str, ca.Function]) -> None:
+    """The Functions must be those the manifest describes, with its state and parameter counts."""
+    sizes = {"x": len(data["states"]), "p": len(data["parameters"])}
+    for fname, sig in data["functions"].items():
+        fn = fns.get(fname)
+        if fn is None:
+            raise StaleArtefactError(f"{name}.casadi lacks {fname}, which its manifest lists; run `rollersim derive`")
+        names_in = [fn.name_in(i) for i in range(fn.n_in())]
+        names_out = [fn.name_out(i) for i in range(fn.n_out())]
+        wrong = names_in != sig["inputs"] or names_out != sig["outputs"]
+        wrong = wrong or any(fn.size1_in(k) != n for k, n in sizes.items() if k in names_in)
+        if wrong:
+            raise StaleArtefactError(
+                f"{name}: {fname} in {name}.casadi does not match its manifest's signature; run `rollersim derive`"
+            )
+
+
 @functools.cache
 def _load(name: str, directory: str) -> Model:
     data = verify(name, Path(directory))
     des = ca.FileDeserializer(str(Path(directory) / f"{name}.casadi"))
-    fns = des.unpack()
-    return Model(name, data, {f.name(): f for f in fns})
+    fns = {f.name(): f for f in des.unpack()}
+    _check_signatures(name, data, fns)
+    return Model(name, data, fns)
 
 
 def load_model(name: str, directory: Path | None = None) -> Model:
@@ -124,24 +143,68 @@ def cache_dir() -> Path:
     return Path(base) / "rollersim"
 
 
-def _compiler() -> list[str] | None:
-    cc = shlex.split(os.environ.get("CC", "cc"))
-    return cc if shutil.which(cc[0]) else None
+class _Fallback:
+    """Warn once per process that compiled code is unavailable, with the first reason seen."""
+
+    warned = False
+
+    @classmethod
+    def warn(cls, reason: str) -> None:
+        if not cls.warned:
+            cls.warned = True
+            warnings.warn(f"{reason}: running in CasADi's VM (about 10x slower)", RuntimeWarning, stacklevel=3)
+
+
+def _compiler() -> tuple[list[str] | None, str]:
+    """The C compiler command from ``$CC`` (default ``cc``), or None and why it is unusable."""
+    raw = os.environ.get("CC", "cc")
+    try:
+        cc = shlex.split(raw)
+    except ValueError as exc:
+        return None, f"CC = {raw!r} cannot be parsed ({exc})"
+    if not cc:
+        return None, "CC is set but empty"
+    if shutil.which(cc[0]) is None:
+        return None, f"no C compiler: CC = {raw!r} is not found"
+    return cc, ""
+
+
+def _sidecar(lib: Path) -> Path:
+    return lib.with_name(lib.name + ".sha256")
+
+
+def _verified(lib: Path) -> bool:
+    """A cached library is used only when its bytes match the digest recorded when it was built."""
+    try:
+        return _sidecar(lib).read_text(encoding="ascii").strip() == manifest.file_sha256(lib)
+    except OSError:
+        return False
 
 
 def compile_library(fn: ca.Function) -> Path | None:
     """Compile `fn` into a shared library in the cache (once per content hash); None if impossible.
 
-    A missing or failing compiler gives a warning and None, so that callers fall back to the VM.
+    A cached library is verified against the sha256 recorded beside it when it was built, and rebuilt
+    when it does not match (truncated, overwritten): loading a damaged library can crash the process.
+    No usable compiler, a failing build or an unwritable cache give one warning per process and None, so
+    that callers fall back to the VM.
     """
-    cc = _compiler()
+    cc, why = _compiler()
     if cc is None:
-        warnings.warn("no C compiler (set CC): running in CasADi's VM, ~10x slower", stacklevel=2)
+        _Fallback.warn(why)
         return None
     key = hashlib.sha256("\0".join([fn.serialize(), *cc, *CFLAGS, ca.__version__]).encode()).hexdigest()
     target = cache_dir() / key[:2] / f"{fn.name()}-{key[:16]}.so"
-    if target.exists():
+    if target.exists() and _verified(target):
         return target
+    try:
+        return _build(fn, cc, target)
+    except OSError as exc:
+        _Fallback.warn(f"the compile cache {cache_dir()} is not usable ({exc.strerror or exc})")
+        return None
+
+
+def _build(fn: ca.Function, cc: list[str], target: Path) -> Path | None:
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
         src = Path(tmp) / f"{fn.name()}.c"
@@ -149,14 +212,32 @@ def compile_library(fn: ca.Function) -> Path | None:
         cg.add(fn)
         cg.generate(tmp + os.sep)
         lib = Path(tmp) / "lib.so"
-        proc = subprocess.run(
-            [*cc, *CFLAGS, str(src), "-o", str(lib), "-lm"], capture_output=True, text=True, check=False
-        )
-        if proc.returncode != 0:
-            warnings.warn(f"compiling {fn.name()} failed, running in CasADi's VM:\n{proc.stderr[-2000:]}", stacklevel=2)
+        try:
+            proc = subprocess.run(
+                [*cc, *CFLAGS, str(src), "-o", str(lib), "-lm"], capture_output=True, text=True, check=False
+            )
+        except OSError as exc:
+            _Fallback.warn(f"the C compiler {cc[0]} cannot run ({exc.strerror or exc})")
             return None
-        os.replace(lib, target)  # atomic: a concurrent reader sees no library or the whole one
+        if proc.returncode != 0 or not lib.is_file():
+            _Fallback.warn(f"compiling {fn.name()} with {cc[0]} failed:\n{proc.stderr[-2000:]}")
+            return None
+        side = Path(tmp) / "lib.so.sha256"
+        side.write_text(manifest.file_sha256(lib) + "\n", encoding="ascii")
+        # Digest first, library second: a reader that finds the library finds its digest too. Both are
+        # atomic renames, so a concurrent reader sees no library or the whole one.
+        os.replace(side, _sidecar(target))
+        os.replace(lib, target)
     return target
+
+
+def load_library(path: Path, name: str) -> CFunction | None:
+    """A verified library's entry point, or None (with the one warning) when the loader rejects it."""
+    try:
+        return CFunction(path, name)
+    except (OSError, AttributeError) as exc:
+        _Fallback.warn(f"the compiled library {path} cannot be loaded ({exc})")
+        return None
 
 
 class CFunction:

@@ -7,7 +7,10 @@ m/m0 = 0.02, ωd/ω0 = 0.952, μ = 0.031, x0 = 45 m) on the built-in synthetic l
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import traceback
+import warnings
 from pathlib import Path
 
 
@@ -29,46 +32,77 @@ def _progress(what: str):
     return report
 
 
+#: Defaults of the synthetic load's options, which a load file makes meaningless (refused then).
+_SYNTHETIC_DEFAULTS = {"t_end": 600.0, "dt": 0.01, "seed": 0}
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    """Refuse options that do not apply to this run, rather than ignore them."""
+    from rollersim.validation import InputError  # noqa: PLC0415
+
+    if args.eps is not None and args.friction != "smooth":
+        raise InputError("--eps applies only to --friction smooth (sign friction has no smoothing rate)")
+    if args.load != "synthetic":
+        given = [f"--{k.replace('_', '-')}" for k in _SYNTHETIC_DEFAULTS if getattr(args, k) is not None]
+        if given:
+            raise InputError(
+                f"{', '.join(given)} appl{'y' if len(given) > 1 else 'ies'} only to --load synthetic; "
+                f"the load file {args.load} sets its own time step and length"
+            )
+    for k, v in _SYNTHETIC_DEFAULTS.items():
+        if getattr(args, k) is None:
+            setattr(args, k, v)
+
+
 def _simulate(args: argparse.Namespace) -> int:
     from rollersim import analysis, params, plots  # noqa: PLC0415  (keeps `rollersim --help` instant)
-    from rollersim.io import atomic_output  # noqa: PLC0415
     from rollersim.loads import read_load, synthetic_load  # noqa: PLC0415
+    from rollersim.outputs import OutputSet  # noqa: PLC0415
     from rollersim.simulate import simulate  # noqa: PLC0415
+    from rollersim.validation import check_memory, check_range  # noqa: PLC0415
 
+    _check_options(args)
     blade = params.preset(args.preset, x0=args.x0, x0_origin=args.x0_origin)
     damper = params.RollerDamper.from_tuning(
         blade, args.mass_ratio, args.freq_ratio, args.mu, layout=args.layout, r=args.r
     )
     if args.load == "synthetic":
+        check_range("--dt", args.dt, 0, lo_open=True, unit="s")
+        check_range("--t-end", args.t_end, args.dt, unit="s")
+        n = args.t_end / args.dt + 1
+        # The synthetic load's generator holds about six float64 arrays of the record's length.
+        check_memory(
+            f"--t-end {args.t_end:g} at --dt {args.dt:g} ({n:.4g} samples)", 8 * 6 * n, "shorten --t-end or raise --dt"
+        )
         load = synthetic_load(args.t_end, args.dt, omega0=blade.omega0, Omega=blade.Omega, seed=args.seed)
     else:
         load = read_load(args.load)
     dt = args.dt if args.load == "synthetic" else None
-    # Everything is computed before anything is written: a bad input leaves no output file.
-    runs = [
-        simulate(blade, None, load, dt=dt, progress=_progress("uncontrolled"), backend=args.backend),
-        simulate(
-            blade,
-            damper,
-            load,
-            dt=dt,
-            friction=args.friction,
-            eps=args.eps,
-            progress=_progress("controlled"),
-            backend=args.backend,
-        ),
-    ]
-    eta = analysis.reduction_ratio(runs[1], runs[0])
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    for run in runs:
-        ds = run.to_xarray()
-        with atomic_output(out / f"{run.label}.nc") as tmp:
-            ds.to_netcdf(tmp, engine="scipy")
-        if args.csv:
-            with atomic_output(out / f"{run.label}.csv") as tmp:
-                ds.to_dataframe().to_csv(tmp)
-    png = plots.plot_response(runs, out / "response.png", omega0=blade.omega0, Omega=blade.Omega)
+    # NetCDF: t, f0 and the states of both runs (10 float64 a sample); CSV text holds ~2.5x as many bytes.
+    expected = 8 * 10 * load.f0.size * (3.5 if args.csv else 1)
+    # Checked before the computation: a target that cannot take the results fails now, not after it.
+    with OutputSet(args.out, command="simulate", expected_bytes=expected) as out:
+        runs = [
+            simulate(blade, None, load, dt=dt, progress=_progress("uncontrolled"), backend=args.backend),
+            simulate(
+                blade,
+                damper,
+                load,
+                dt=dt,
+                friction=args.friction,
+                eps=args.eps,
+                progress=_progress("controlled"),
+                backend=args.backend,
+            ),
+        ]
+        eta = analysis.reduction_ratio(runs[1], runs[0])
+        for run in runs:
+            ds = run.to_xarray()
+            ds.to_netcdf(out.path(f"{run.label}.nc"), engine="scipy")
+            if args.csv:
+                ds.to_dataframe().to_csv(out.path(f"{run.label}.csv"))
+        plots.plot_response(runs, out.path("response.png"), omega0=blade.omega0, Omega=blade.Omega)
+    target = Path(args.out)
     print(f"blade {blade.name}: omega0 = {blade.omega0:.4f} rad/s, x0 = {blade.x0_hub:g} m from the hub centre")
     print(
         f"damper: m = {damper.m:.4g} kg, me = {damper.me:.4g} kg, Re = {damper.Re:.4f} m, mu = {damper.mu:g}, "
@@ -82,7 +116,8 @@ def _simulate(args: argparse.Namespace) -> int:
             line += f"; theta max |{run.stats('theta')['max_abs']:.4f}| rad"
         print(line + f"  [{run.backend}]")
     print(f"reduction ratio eta (eq. 25) = {100 * eta:.2f} %")
-    print(f"wrote {', '.join(str(out / f'{r.label}.nc') for r in runs)}, {png}")
+    written = [f"{r.label}.{ext}" for r in runs for ext in (("nc", "csv") if args.csv else ("nc",))]
+    print(f"wrote {', '.join(str(target / f) for f in [*written, 'response.png'])}")
     return 0
 
 
@@ -102,11 +137,11 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--layout", choices=("ball", "cylinder"), default="ball", help="roller layout")
     s.add_argument("--r", type=float, default=None, help="roller radius (m); ball default: steel ball of mass m")
     s.add_argument("--load", default="synthetic", help="'synthetic' or a CSV (t,f0) / NetCDF load file")
-    s.add_argument("--t-end", type=float, default=600.0, help="duration of the synthetic load (s)")
-    s.add_argument("--dt", type=float, default=0.01, help="time step of the synthetic load (s)")
-    s.add_argument("--seed", type=int, default=0, help="seed of the synthetic load")
+    s.add_argument("--t-end", type=float, help="duration of the synthetic load (s; default 600)")
+    s.add_argument("--dt", type=float, help="time step of the synthetic load (s; default 0.01)")
+    s.add_argument("--seed", type=int, help="seed of the synthetic load (default 0)")
     s.add_argument("--friction", choices=("sign", "smooth"), default="sign", help="sign(theta_dot) or tanh")
-    s.add_argument("--eps", type=float, default=None, help="tanh smoothing rate (rad/s)")
+    s.add_argument("--eps", type=float, default=None, help="tanh smoothing rate (rad/s; with --friction smooth)")
     s.add_argument("--backend", choices=("compiled", "vm"), default="compiled")
     s.add_argument("--out", default="rollersim-out", help="output folder")
     s.add_argument("--csv", action="store_true", help="also write CSV")
@@ -134,9 +169,19 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``rollersim`` command."""
-    argv = sys.argv[1:] if argv is None else list(argv)
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that every `with` block cleans up as for Ctrl-C."""
+
+
+def _on_sigterm(signum, frame) -> None:
+    raise _Terminated
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"rollersim: warning: {message}", file=sys.stderr)
+
+
+def _dispatch(argv: list[str]) -> int:
     # derive and export-c own their options; hand them the rest of the line.
     if argv and argv[0] == "derive":
         from derive.__main__ import main as derive_main  # noqa: PLC0415  (SymPy only when deriving)
@@ -147,14 +192,52 @@ def main(argv: list[str] | None = None) -> int:
 
         return export_c.main(argv[1:])
     args = _parser().parse_args(argv)
-    from rollersim.artefacts import StaleArtefactError  # noqa: PLC0415
-    from rollersim.validation import InputError  # noqa: PLC0415
+    return args.run(args)
 
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``rollersim`` command.
+
+    Expected errors (`rollersim.validation.UserError`: bad input, stale artefacts, unwritable targets,
+    divergence) print one line and exit 2; anything else prints one line with a hint and exits 1, the
+    traceback only under ``--debug``. SIGINT and SIGTERM exit 130 and 143 with nothing half-written.
+    """
+    argv = sys.argv[1:] if argv is None else list(argv)
+    debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
+    from rollersim.validation import UserError  # noqa: PLC0415
+
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    shown = warnings.showwarning
+    if not debug:
+        warnings.showwarning = _show_warning
     try:
-        return args.run(args)
-    except (InputError, StaleArtefactError) as exc:
+        return _dispatch(argv)
+    except KeyboardInterrupt:
+        print("rollersim: interrupted", file=sys.stderr)
+        return 130
+    except _Terminated:
+        print("rollersim: interrupted (SIGTERM)", file=sys.stderr)
+        return 143
+    except UserError as exc:
         print(f"rollersim: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a file the user named: missing, unreadable, a full disk
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"rollersim: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
+    except Exception as exc:
+        if debug:
+            traceback.print_exc()
+        print(
+            f"rollersim: internal error ({type(exc).__name__}: {exc}); "
+            "rerun with --debug for the traceback, and please report it",
+            file=sys.stderr,
+        )
+        return 1
+    finally:
+        warnings.showwarning = shown
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

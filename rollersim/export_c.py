@@ -30,8 +30,6 @@ import json
 import math
 import os
 import re
-import secrets
-import shutil
 import sys
 import tempfile
 from collections.abc import Callable
@@ -42,8 +40,9 @@ import numpy as np
 
 from rollersim import manifest
 from rollersim.artefacts import Model, StaleArtefactError, generated_dir, load_model, verify
+from rollersim.outputs import OutputSet, read_record
 from rollersim.params import PARAMETER_RULES
-from rollersim.validation import InputError
+from rollersim.validation import InputError, UserError
 
 TEMPLATES = Path(__file__).with_name("c_templates")
 #: The build flags of the issue, used by the exported Makefile, the tests and the benchmark. No
@@ -82,7 +81,7 @@ _PLACEHOLDER = re.compile(r"@([a-z_]+)@")
 _ALLOCATION = re.compile(r"\b(malloc|calloc|realloc|free)\s*\(")
 
 
-class ExportError(RuntimeError):
+class ExportError(UserError, RuntimeError):
     """A model cannot be exported as it stands, or a folder is not a rollersim C export."""
 
 
@@ -336,29 +335,18 @@ def _package(model: Model, precision: str, variant: str) -> dict[str, str]:
     return files
 
 
-def _install(files: dict[str, str], out: Path) -> None:
-    """Write `files` into a temporary folder beside `out`, then rename it onto `out`."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+def _exported_files(folder: Path) -> set[str] | None:
+    """The files a previous export wrote in `folder` (by its valid export.json), or None: not an export."""
     try:
-        tmp.chmod(0o755)  # mkdtemp's folder is private (0700); an export is shared like any source folder
-        for fname, text in files.items():
-            (tmp / fname).write_text(text, encoding="utf-8", newline="\n")
-        if out.exists():
-            # A folder cannot be renamed onto a non-empty one: move the old export aside first.
-            old = out.with_name(f".{out.name}.{secrets.token_hex(8)}.old")
-            os.replace(out, old)
-            try:
-                os.replace(tmp, out)
-            except BaseException:
-                os.replace(old, out)
-                raise
-            shutil.rmtree(old)
-        else:
-            os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        record = json.loads((folder / EXPORT_MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    files = record.get("files") if isinstance(record, dict) else None
+    if record.get("schema") != SCHEMA or not isinstance(files, dict):
+        return None
+    if not all(isinstance(f, str) and "/" not in f and f not in ("", ".", "..") for f in files):
+        return None
+    return {*files, EXPORT_MANIFEST, *(read_record(folder) or ())}
 
 
 def default_out(model: str, precision: str = "double") -> Path:
@@ -366,7 +354,14 @@ def default_out(model: str, precision: str = "double") -> Path:
     return Path("out") / "export-c" / (model + ("-float" if precision == "float" else ""))
 
 
-def export(model: str, out: str | os.PathLike | None = None, *, precision: str = "double", variant: str = "") -> Path:
+def export(
+    model: str,
+    out: str | os.PathLike | None = None,
+    *,
+    precision: str = "double",
+    variant: str = "",
+    report: Callable[[str], None] | None = None,
+) -> Path:
     """Export a generated model as a standalone C99 package.
 
     Parameters
@@ -375,12 +370,17 @@ def export(model: str, out: str | os.PathLike | None = None, *, precision: str =
         Name of a model in `rollersim.artefacts.generated_dir` (e.g. ``"blade_roller"``); it is
         verified against its manifest first.
     out : path, optional
-        Target folder (default `default_out`). An existing export there is replaced; any other
-        existing folder is refused.
+        Target folder (default `default_out`). An existing export there (a valid export.json) is replaced
+        as one transaction (`rollersim.outputs.OutputSet`): the files it lists are removed, anything else
+        in the folder (a user's notes, a build folder) is kept; any other non-empty folder is refused.
     precision : {"double", "float"}
         ``casadi_real`` of the exported code.
     variant : str
         Function variant of the manifest (``""`` the base functions, e.g. ``"smooth"`` for tanh friction).
+
+    report : callable, optional
+        Called with a line naming the files of a previous export that the new one no longer has and
+        which were removed.
 
     Returns
     -------
@@ -395,11 +395,15 @@ def export(model: str, out: str | os.PathLike | None = None, *, precision: str =
         allowed = ", ".join(repr(v) for v in m.manifest["variants"])
         raise InputError(f"variant = {variant!r}; {model} has {allowed}")
     target = Path(out) if out is not None else default_out(model, precision)
-    if target.exists() and not (target / EXPORT_MANIFEST).is_file():
-        raise ExportError(
-            f"{target} exists and is not a rollersim C export (no {EXPORT_MANIFEST}); "
-            "refusing to overwrite it: choose another --out"
-        )
+    with OutputSet(target, command="export-c", owned=_exported_files) as outset:
+        _write_export(m, directory, precision, variant, outset)
+    if outset.removed and report is not None:
+        report(f"removed from the previous export: {', '.join(outset.removed)}")
+    return target
+
+
+def _write_export(m: Model, directory: Path, precision: str, variant: str, outset: OutputSet) -> None:
+    model = m.name
     files = _package(m, precision, variant)
     record = {
         "schema": SCHEMA,
@@ -417,8 +421,8 @@ def export(model: str, out: str | os.PathLike | None = None, *, precision: str =
         "files": {fname: _text_sha256(text) for fname, text in sorted(files.items())},
     }
     files[EXPORT_MANIFEST] = manifest.dumps(record)
-    _install(files, target)
-    return target
+    for fname, text in files.items():
+        outset.path(fname).write_text(text, encoding="utf-8", newline="\n")
 
 
 def check_export(directory: str | os.PathLike) -> list[str]:
@@ -522,8 +526,8 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--model is required (or --check DIR)")
     precision = "float" if args.float else "double"
     try:
-        out = export(args.model, args.out, precision=precision, variant=args.variant)
-    except (InputError, StaleArtefactError, ExportError) as exc:
+        out = export(args.model, args.out, precision=precision, variant=args.variant, report=print)
+    except UserError as exc:
         print(f"rollersim export-c: error: {exc}", file=sys.stderr)
         return 2
     print(f"exported {args.model} ({precision}) to {out}: build with `make -C {out}`; see its README.md")

@@ -18,7 +18,8 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from rollersim.artefacts import CFunction, Model, compile_library
+from rollersim.artefacts import CFunction, Model, compile_library, load_library
+from rollersim.validation import UserError
 
 CHUNK = 2048
 
@@ -28,6 +29,15 @@ def _rotate(h: ca.SX, cos_w: ca.SX, sin_w: ca.SX) -> ca.SX:
     nh = h.numel() // 2
     sn, cs = h[:nh], h[nh:]
     return ca.vertcat(sn * cos_w + cs * sin_w, cs * cos_w - sn * sin_w)
+
+
+class DivergedError(UserError, FloatingPointError):
+    """The state became non-finite (overflow or NaN) at time `t` (s); callers add the likely cause."""
+
+    def __init__(self, t: float, cause: str = "the state overflowed"):
+        self.t = t
+        self.cause = cause
+        super().__init__(f"diverged at t = {t:g} s: {cause}")
 
 
 def rk4_step(xdot: ca.Function) -> ca.Function:
@@ -114,8 +124,9 @@ def _chunk_function(model: Model, variant: str, backend: str) -> tuple[ca.Functi
     )
     if backend == "compiled":
         lib = compile_library(fn)
-        if lib is not None:
-            return CFunction(lib, fn.name()), "compiled"
+        cfn = load_library(lib, fn.name()) if lib is not None else None
+        if cfn is not None:
+            return cfn, "compiled"
     return fn, "vm"
 
 
@@ -175,9 +186,7 @@ def run_rk4(
         last = min(k + CHUNK, n)
         if not np.all(np.isfinite(Xt[last])):
             bad = k + 1 + int(np.argmax(~np.all(np.isfinite(Xt[k + 1 : last + 1]), axis=1)))
-            raise FloatingPointError(
-                f"the simulation diverged at t = {t0 + bad * dt:g} s (non-finite state); reduce dt (now {dt:g} s)"
-            )
+            raise DivergedError(t0 + bad * dt)
         if progress is not None:
             progress(c + 1, n_chunks)
     return Xt[: n + 1].T, used  # a view: copying 600 s of states would cost ~10 % of the run

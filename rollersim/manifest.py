@@ -10,7 +10,11 @@ A manifest ``generated/{model}.json`` records
 * ``artefacts``: the sha256 of every generated file of the model;
 * ``versions``: SymPy, CasADi and Python that generated it (``.casadi`` files are tied to CasADi's version);
 * the names, units and order of states, inputs, time and parameters, and every function's signature and
-  operation count.
+  operation count;
+* ``manifest_sha256``: the seal, a sha256 over all of the above (the canonical JSON without the seal).
+  The runtime trusts names, order, units and options from the manifest, and nothing in the binary
+  artefacts holds them: the seal makes an edit of the manifest itself (two names swapped, a unit
+  changed) as detectable as an edit of an artefact.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from pathlib import Path
 
 SCHEMA = 1
 REQUIRED = ("model", "derivation", "artefacts", "versions", "states", "inputs", "parameters", "functions")
+SEAL = "manifest_sha256"
 
 
 def file_sha256(path: Path) -> str:
@@ -44,9 +49,18 @@ def inputs_digest(root: Path, sources: list[str], options: dict) -> tuple[list[d
     return entries, h.hexdigest()
 
 
+def _canonical(data: dict) -> str:
+    return json.dumps(data, indent=2, sort_keys=True, ensure_ascii=False) + "\n"
+
+
+def seal_of(data: dict) -> str:
+    """The sha256 of a manifest's canonical text without its seal."""
+    return hashlib.sha256(_canonical({k: v for k, v in data.items() if k != SEAL}).encode()).hexdigest()
+
+
 def dumps(manifest: dict) -> str:
-    """Canonical text of a manifest: sorted keys, two-space indent, trailing newline (byte-stable)."""
-    return json.dumps(manifest, indent=2, sort_keys=True, ensure_ascii=False) + "\n"
+    """Canonical text of a manifest, sealed: sorted keys, two-space indent, trailing newline (byte-stable)."""
+    return _canonical({**manifest, SEAL: seal_of(manifest)})
 
 
 def read(path: Path) -> dict:
@@ -58,6 +72,9 @@ def read(path: Path) -> dict:
     if not isinstance(data, dict) or data.get("schema") != SCHEMA:
         schema = data.get("schema") if isinstance(data, dict) else None
         raise ValueError(f"{path}: manifest schema {schema!r}, expected {SCHEMA}; run `rollersim derive`")
+    if data.get(SEAL) != seal_of(data):
+        what = "has no seal" if SEAL not in data else "was edited after generation (its seal does not match)"
+        raise ValueError(f"{path}: the manifest {what}; run `rollersim derive`")
     missing = [k for k in REQUIRED if k not in data]
     if (
         missing

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -12,13 +13,29 @@ import numpy as np
 
 from rollersim.analysis import fourier_amplitude, response_stats
 from rollersim.artefacts import Model, load_model
-from rollersim.integrate import run_rk4
+from rollersim.integrate import CHUNK, DivergedError, run_rk4
 from rollersim.loads import LoadRecord
 from rollersim.params import BladeModal, RollerDamper, parameter_values
-from rollersim.validation import InputError, check_finite, check_range
+from rollersim.validation import InputError, check_finite, check_memory, check_range
 
 #: RK4 is stable on the imaginary axis for |λ dt| < 2√2.
 RK4_STABILITY = 2 * math.sqrt(2)
+#: RK4's accuracy bound on |λ| dt for the oscillatory modes of the model linearised at rest. For
+#: z = iωdt one step multiplies a mode by R(z) = 1 + z + z²/2 + z³/6 + z⁴/24 instead of exp(z): at
+#: ωdt = 0.43 the numerical damping ratio −ln|R|/(ωdt) is 1.0e-4, 2 % of the blade's structural ζ0 = 0.005
+#: (Table 1), and the relative frequency error arg(R)/(ωdt) − 1 is −2.7e-4, a twentieth of the 0.5 %
+#: spacing of the paper's ωd/ω0 grid (Fig. 7), on which η depends sharply. Coarser steps keep RK4 stable
+#: but bias η: on a sine load at 0.9 ω0, dt = 0.2 s (ω0 dt = 1.3) gave η = 0.8 % instead of 20.7 %.
+RK4_ACCURACY = 0.43
+#: Bytes a run holds per time sample and per state or input: the padded state buffer, the load, the
+#: result's views and the copies made by `SimulationResult.to_xarray` and NetCDF output.
+BYTES_PER_SAMPLE_VALUE = 8 * 4
+#: A roller where the mode shape is below this fraction of its tip value hardly couples to the blade.
+MIN_MODE_AT_DAMPER = 0.05
+#: The largest chord of the NREL 5 MW blade (4.652 m at 14.35 m, AeroDyn blade file). The track lies in
+#: the blade's plane of rotation, across the chord; an arc of ±30° of a track of larger radius R is wider
+#: (2R sin 30° = R) than any blade section.
+MAX_TRACK_RADIUS = 4.652
 
 
 @dataclass(frozen=True)
@@ -114,10 +131,90 @@ def _linearisation(model: Model, variant: str) -> ca.Function:
     return ca.Function("lin", [x, u, t, p], [ca.jacobian(f(x, u, t, p), x)])
 
 
-def max_frequency(model: Model, p: np.ndarray, variant: str = "") -> float:
-    """Largest |eigenvalue| (rad/s) of the model linearised at rest (x = 0, zero load, t = 0)."""
+def eigenvalues(model: Model, p: np.ndarray, variant: str = "") -> np.ndarray:
+    """Eigenvalues (1/s) of the model linearised at rest (x = 0, zero load, t = 0)."""
     A = np.asarray(_linearisation(model, variant)(np.zeros(len(model.state_names)), 0.0, 0.0, p))
-    return float(np.max(np.abs(np.linalg.eigvals(A))))
+    return np.linalg.eigvals(A)
+
+
+
+def check_time_step(
+    model: Model, p: np.ndarray, dt: float, variant: str = "", *, allow_coarse_dt: bool = False
+) -> None:
+    """Refuse a dt beyond RK4's stability bound, and beyond its accuracy bound unless `allow_coarse_dt`.
+
+    Both bounds use the eigenvalues λ of the model linearised at rest: stability |λ|max dt < 2√2 for every
+    mode, accuracy |λ| dt ≤ `RK4_ACCURACY` for the oscillatory ones (a real λ, such as the stiff decay
+    that tanh(θ̇/ε) friction adds, is a transient that RK4 need only keep stable).
+    """
+    lam = eigenvalues(model, p, variant)
+    omega_max = float(np.max(np.abs(lam)))
+    if not dt < RK4_STABILITY / omega_max:
+        why = " (dominated by tanh(θ̇/ε): a larger eps relaxes it)" if variant == "smooth" else ""
+        raise InputError(
+            f"dt = {dt:g} s is outside the allowed range (0, {RK4_STABILITY / omega_max:.4g}) s: "
+            f"RK4 is unstable for dt·|λ| ≥ 2√2 and the model linearised at rest has "
+            f"|λ|max = {omega_max:.4g} rad/s{why}"
+        )
+    oscillatory = np.abs(lam.imag) > 1e-9 * omega_max
+    if not np.any(oscillatory):
+        return
+    omega_osc = float(np.max(np.abs(lam[oscillatory])))
+    dt_max = RK4_ACCURACY / omega_osc
+    if dt > dt_max:
+        msg = (
+            f"dt = {dt:g} s is too coarse for an accurate result: the largest allowed is {dt_max:.4g} s "
+            f"(RK4 keeps its numerical damping below 1e-4 and its frequency error below 3e-4 only for "
+            f"|λ|·dt ≤ {RK4_ACCURACY}, and the fastest mode has |λ| = {omega_osc:.4g} rad/s)"
+        )
+        if not allow_coarse_dt:
+            raise InputError(msg)
+        warnings.warn(msg + "; accepted because allow_coarse_dt=True", RuntimeWarning, stacklevel=3)
+
+
+def _check_plausible(blade: BladeModal, damper: RollerDamper | None, record: LoadRecord) -> None:
+    """Finite but physically absurd inputs: an error or a warning naming the field."""
+    peak = float(np.max(np.abs(record.f0))) if record.f0.size else 0.0
+    static = peak / (blade.k0 - blade.m0 * blade.Omega**2)  # eq. (21) at rest: (k0 − m0Ω²) q = f0
+    if static > blade.L:
+        raise InputError(
+            f"load f0: max |f0| = {peak:.4g} N would bend the tip by {static:.4g} m statically "
+            f"(max |f0| / (k0 − m0 Ω²)), more than the blade is long (L = {blade.L:g} m); check the load's units"
+        )
+    if damper is None:
+        return
+    if abs(blade.a) < MIN_MODE_AT_DAMPER:
+        warnings.warn(
+            f"blade.x0 = {blade.x0:g} m: the mode shape there is Φ(x0) = {blade.a:.3g}, under "
+            f"{MIN_MODE_AT_DAMPER:.0%} of its tip value: a roller so near the hub hardly damps the blade",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+    if damper.R is not None and damper.R > MAX_TRACK_RADIUS:
+        warnings.warn(
+            f"damper.R = {damper.R:.4g} m: the track radius exceeds the largest chord of the NREL 5 MW blade "
+            f"({MAX_TRACK_RADIUS:g} m): even a ±30° arc of it fits in no blade section",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+
+
+def _divergence_cause(
+    blade: BladeModal, damper: RollerDamper | None, record: LoadRecord, dt: float, model: Model, p, variant: str
+) -> str:
+    """The likely cause of a divergence, for the message (the inputs passed the up-front checks)."""
+    peak = float(np.max(np.abs(record.f0)))
+    static = peak / (blade.k0 - blade.m0 * blade.Omega**2)
+    if static > 0.1 * blade.L:
+        return (
+            f"the load is very large (max |f0| = {peak:.4g} N bends the tip by {static:.3g} m statically, "
+            f"{static / blade.L:.0%} of the blade length): check the load's units"
+        )
+    stable = RK4_STABILITY / float(np.max(np.abs(eigenvalues(model, p, variant))))
+    if dt > 0.5 * stable:
+        return f"dt = {dt:g} s is near RK4's stability limit {stable:.4g} s for this model: reduce dt"
+    what = "the damper parameters (damper.me, damper.Re, damper.mu)" if damper is not None else "the blade parameters"
+    return f"the state grew without bound although dt and the load are moderate: check {what}"
 
 
 def _as_record(load, dt: float | None) -> LoadRecord:
@@ -145,6 +242,7 @@ def simulate(
     backend: str = "compiled",
     label: str | None = None,
     progress: Callable[[int, int], None] | None = None,
+    allow_coarse_dt: bool = False,
 ) -> SimulationResult:
     """Simulate the blade (``damper=None``) or the blade–roller system by fixed-step RK4.
 
@@ -169,6 +267,17 @@ def simulate(
         Compiled C from the cache, or CasADi's VM.
     progress : callable, optional
         Called as progress(done_chunks, n_chunks).
+    allow_coarse_dt : bool
+        Accept a dt beyond RK4's accuracy bound (`RK4_ACCURACY`), with a warning; the stability bound
+        still holds. Only for studies of the integrator itself.
+
+    Raises
+    ------
+    InputError
+        A bad input, a dt beyond RK4's accuracy (or stability) bound, a load that would bend the blade
+        beyond its length, or a record that needs more memory than the machine has.
+    DivergedError
+        The state became non-finite; the message gives the time and the likely cause.
     """
     record = _as_record(load, dt)
     dt = record.dt if dt is None else check_range("dt", dt, 0, lo_open=True, unit="s")
@@ -190,14 +299,8 @@ def simulate(
         eps = model.manifest["derivation"]["options"].get("eps_default")  # None for models without ε
     values = parameter_values(blade, damper, eps)
     p = np.array([values[name] for name in model.param_names])
-    omega_max = max_frequency(model, p, variant)
-    if not dt < RK4_STABILITY / omega_max:
-        why = " (dominated by tanh(θ̇/ε): a larger eps relaxes it)" if variant == "smooth" else ""
-        raise InputError(
-            f"dt = {dt:g} s is outside the allowed range (0, {RK4_STABILITY / omega_max:.4g}) s: "
-            f"RK4 is unstable for dt·|λ| ≥ 2√2 and the model linearised at rest has "
-            f"|λ|max = {omega_max:.4g} rad/s{why}"
-        )
+    check_time_step(model, p, dt, variant, allow_coarse_dt=allow_coarse_dt)
+    _check_plausible(blade, damper, record)
 
     nx = len(model.state_names)
     x0 = np.zeros(nx) if initial is None else np.asarray(initial, dtype=float)
@@ -205,7 +308,16 @@ def simulate(
         raise InputError(f"initial must hold {nx} values ({', '.join(model.state_names)}); got {x0.shape}")
     check_finite("initial", x0)
 
-    X, used = run_rk4(model, variant, x0, record.f0, float(record.t[0]), dt, p, backend=backend, progress=progress)
+    n_values = (n_steps + CHUNK + 1) * (nx + 1)
+    check_memory(
+        f"{t_end:g} s at dt = {dt:g} s ({n_steps + 1} samples)",
+        n_values * BYTES_PER_SAMPLE_VALUE,
+        "shorten the record or raise dt",
+    )
+    try:
+        X, used = run_rk4(model, variant, x0, record.f0, float(record.t[0]), dt, p, backend=backend, progress=progress)
+    except DivergedError as exc:
+        raise DivergedError(exc.t, _divergence_cause(blade, damper, record, dt, model, p, variant)) from None
     return SimulationResult(
         t=record.t,  # read-only, shared with the record
         states=dict(zip(model.state_names, X, strict=True)),

@@ -3,12 +3,63 @@
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
 
-class InputError(ValueError):
+class UserError(Exception):
+    """An expected error whose message is complete for a user: the CLI prints it as one line, exit 2.
+
+    Every error class that reports a user's input, file or environment derives from it (with the builtin
+    class it refines), so that the CLI tells expected errors from bugs in one place.
+    """
+
+
+class InputError(UserError, ValueError):
     """A user-supplied value is outside its allowed range; the message names the field and the range."""
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to a new allocation (Linux MemAvailable), or None where unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(what: str, n_bytes: float, hint: str) -> None:
+    """Refuse, before allocating, a computation whose estimated memory exceeds what the machine has.
+
+    Parameters
+    ----------
+    what : str
+        What needs the memory, e.g. ``"600 s at dt = 0.01 s (60 001 samples)"``.
+    n_bytes : float
+        The estimate (bytes).
+    hint : str
+        What to change, e.g. ``"shorten t_end or raise dt"``.
+    """
+    avail = available_memory()
+    if avail is not None and n_bytes > avail:
+        raise InputError(
+            f"{what} needs about {_bytes(n_bytes)} of memory, this machine has {_bytes(avail)} available: {hint}"
+        )
+
+
+def _bytes(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if n < 1024 or unit == "PiB":
+            return f"{n:.3g} {unit}"
+        n /= 1024
+    raise AssertionError  # the loop returns at "PiB"
 
 
 def check_finite(name: str, value) -> None:

@@ -113,6 +113,7 @@ def test_csv_output_matches_netcdf(default_run):
         for j, name in enumerate(cols.split(",")):
             np.testing.assert_allclose(table[:, j], ds[name].values, rtol=1e-15, atol=0)
     assert sorted(p.name for p in out.iterdir()) == [
+        ".rollersim-output.json",
         "controlled.csv",
         "controlled.nc",
         "response.png",
@@ -135,6 +136,7 @@ def test_short_run_prints_no_progress_and_no_csv_by_default(tmp_path, capsys):
     cap = _run(capsys, "--t-end", "10", "--out", str(tmp_path / "o"))  # 1000 steps: one chunk
     assert cap.err == ""
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [
+        ".rollersim-output.json",
         "controlled.nc",
         "response.png",
         "uncontrolled.nc",

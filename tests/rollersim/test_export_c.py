@@ -9,6 +9,7 @@ import pytest
 from rollersim import export_c, manifest, params
 from rollersim.artefacts import generated_dir, load_model
 from rollersim.integrate import run_rk4
+from rollersim.outputs import OutputError
 from rollersim.validation import InputError, check_range
 
 NAME = "blade_roller"
@@ -365,19 +366,26 @@ def test_cli_export_and_errors(tmp_path, capsys):
 def test_export_replaces_an_export_but_nothing_else(tmp_path, monkeypatch):
     out = tmp_path / "e"
     export_c.export("blade", out)
+    # A build product and a user's notes are not the export's files: they survive the re-export.
     (out / "blade_sim").write_text("build product")
+    (out / "build").mkdir()
+    (out / "build" / "main.o").write_text("object")
+    (out / "NOTES.txt").write_text("mine")
     export_c.export("blade", out)
-    assert not (out / "blade_sim").exists()
+    assert (out / "blade_sim").read_text() == "build product"
+    assert (out / "build" / "main.o").read_text() == "object"
+    assert (out / "NOTES.txt").read_text() == "mine"
     assert export_c.check_export(out) == []
     other = tmp_path / "mine"
     other.mkdir()
-    (other / "notes.txt").write_text("keep")
-    with pytest.raises(export_c.ExportError, match="not a rollersim C export"):
+    (other / "thesis.tex").write_text("keep")
+    (other / "export.json").write_text("{}")  # not a valid export record: the folder is not an export
+    with pytest.raises(OutputError, match="rollersim did not write"):
         export_c.export("blade", other)
-    assert (other / "notes.txt").read_text() == "keep"
+    assert (other / "thesis.tex").read_text() == "keep"
     # A failure while writing leaves the previous export whole and no temporary folder behind.
     monkeypatch.setattr(export_c, "_package", lambda *a: {"ok.c": "", "no/such/dir.c": ""})
-    with pytest.raises(FileNotFoundError):
+    with pytest.raises(ValueError, match="plain file name"):
         export_c.export("blade", out)
     assert export_c.check_export(out) == []
     assert sorted(p.name for p in tmp_path.iterdir()) == ["e", "mine"]

@@ -124,8 +124,11 @@ def test_unstable_dt_refused_with_its_range(blade, damper, with_damper):
     limit = RK4_STABILITY / _max_abs_eigenvalue("blade_roller" if with_damper else "blade", blade, d)
     assert 0.3 < limit < 0.5  # |λ|max ≈ ω of the blade's edgewise mode, 6.6–6.7 rad/s
     _has(msg, "dt = 0.5 s is outside the allowed range", f"(0, {limit:.4g}) s")
-    # Just inside the limit the run is accepted (RK4 is then stable, if not accurate).
-    simulate(blade, d, np.zeros(11), dt=0.98 * limit)
+    # Just inside the limit RK4 is stable but not accurate: accepted only when asked, with a warning.
+    with pytest.raises(InputError, match="too coarse for an accurate result"):
+        simulate(blade, d, np.zeros(11), dt=0.98 * limit)
+    with pytest.warns(RuntimeWarning, match="too coarse"):
+        simulate(blade, d, np.zeros(11), dt=0.98 * limit, allow_coarse_dt=True)
 
 
 def test_smooth_friction_small_eps_refused_mentioning_eps(blade, damper):
