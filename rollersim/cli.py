@@ -66,22 +66,24 @@ def _simulate(args: argparse.Namespace) -> int:
     damper = params.RollerDamper.from_tuning(
         blade, args.mass_ratio, args.freq_ratio, args.mu, layout=args.layout, r=args.r
     )
-    if args.load == "synthetic":
-        check_range("--dt", args.dt, 0, lo_open=True, unit="s")
-        check_range("--t-end", args.t_end, args.dt, unit="s")
-        n = args.t_end / args.dt + 1
-        # The synthetic load's generator holds about six float64 arrays of the record's length.
-        check_memory(
-            f"--t-end {args.t_end:g} at --dt {args.dt:g} ({n:.4g} samples)", 8 * 6 * n, "shorten --t-end or raise --dt"
-        )
-        load = synthetic_load(args.t_end, args.dt, omega0=blade.omega0, Omega=blade.Omega, seed=args.seed)
-    else:
-        load = read_load(args.load)
-    dt = args.dt if args.load == "synthetic" else None
-    # NetCDF: t, f0 and the states of both runs (10 float64 a sample); CSV text holds ~2.5x as many bytes.
-    expected = 8 * 10 * load.f0.size * (3.5 if args.csv else 1)
     # Checked before the computation: a target that cannot take the results fails now, not after it.
-    with OutputSet(args.out, command="simulate", expected_bytes=expected) as out:
+    with OutputSet(args.out, command="simulate") as out:
+        if args.load == "synthetic":
+            check_range("--dt", args.dt, 0, lo_open=True, unit="s")
+            check_range("--t-end", args.t_end, args.dt, unit="s")
+            n = args.t_end / args.dt + 1
+            # The synthetic load's generator holds about six float64 arrays of the record's length.
+            check_memory(
+                f"--t-end {args.t_end:g} at --dt {args.dt:g} ({n:.4g} samples)",
+                8 * 6 * n,
+                "shorten --t-end or raise --dt",
+            )
+            load = synthetic_load(args.t_end, args.dt, omega0=blade.omega0, Omega=blade.Omega, seed=args.seed)
+        else:
+            load = read_load(args.load)
+        dt = args.dt if args.load == "synthetic" else None
+        # NetCDF: t, f0 and the states of both runs (10 float64 a sample); CSV text holds ~2.5x as many bytes.
+        out.require(8 * 10 * load.f0.size * (3.5 if args.csv else 1))
         runs = [
             simulate(blade, None, load, dt=dt, progress=_progress("uncontrolled"), backend=args.backend),
             simulate(

@@ -243,6 +243,10 @@ class OutputSet:
             )
         return owned
 
+    def require(self, n_bytes: float) -> None:
+        """Refuse now (`OutputError`) if the results, estimated at `n_bytes`, do not fit the free space."""
+        _check_space(self.target.parent, int(n_bytes), self.target)
+
     def path(self, name: str) -> Path:
         """The staged path of the result file `name` (a plain file name, no folders)."""
         if self._stage is None:

@@ -303,7 +303,7 @@ def test_signal_mid_run_leaves_the_old_set(tmp_path, sig, rc):
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     # The VM backend makes a long record last seconds, so that the signal lands mid-computation.
     proc = subprocess.Popen(
-        _simulate_cmd("--t-end", "60000", "--backend", "vm", "--seed", "3", "--out", str(out)),
+        _simulate_cmd("--t-end", "20000", "--backend", "vm", "--seed", "3", "--out", str(out)),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -1,0 +1,86 @@
+"""No traceback reaches a user: one line and exit 2 for expected errors, a hint for bugs, signals."""
+
+from __future__ import annotations
+
+import pytest
+
+from rollersim import cli
+
+
+def _run(capsys, *argv: str) -> tuple[int, str]:
+    rc = cli.main(list(argv))
+    return rc, capsys.readouterr().err
+
+
+BAD = [
+    (["simulate", "--mass-ratio", "-1"], "damper.mass_ratio = -1"),
+    (["simulate", "--mu", "nan"], "damper.mu must be finite"),
+    (["simulate", "--x0", "100"], "blade.x0"),
+    (["simulate", "--preset", "nope"], "preset = 'nope'"),
+    (["simulate", "--dt", "0.3"], "dt = 0.3 s is too coarse"),
+    (["simulate", "--dt", "0"], "--dt = 0 s is outside the allowed range"),
+    (["simulate", "--load", "/no/such/load.csv"], "/no/such/load.csv"),
+    (["simulate", "--eps", "0.1"], "--eps applies only to --friction smooth"),
+    (["simulate", "--load", "f.csv", "--t-end", "10"], "--t-end applies only to --load synthetic"),
+    (["simulate", "--load", "f.csv", "--seed", "2", "--dt", "0.1"], "--dt, --seed apply only to --load synthetic"),
+    (["export-c", "--model", "nope"], "nope"),
+]
+
+
+@pytest.mark.parametrize(("argv", "expected"), BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_expected_errors_are_one_line_exit_2(capsys, tmp_path, argv, expected):
+    rc, err = _run(capsys, *argv, *(["--out", str(tmp_path / "o")] if argv[0] != "export-c" else []))
+    assert rc == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert expected in lines[0], err
+    assert "Traceback" not in err
+    assert "np.float64" not in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_out_that_is_a_file_is_refused_before_the_computation(capsys, tmp_path):
+    (tmp_path / "out").write_text("x")
+    rc, err = _run(capsys, "simulate", "--t-end", "1e6", "--out", str(tmp_path / "out"))
+    assert rc == 2
+    assert err.strip() == f"rollersim: error: {tmp_path / 'out'} exists and is not a folder; choose another --out"
+    assert (tmp_path / "out").read_text() == "x"
+
+
+def _boom(argv):
+    raise RuntimeError("an unforeseen bug")
+
+
+def test_unexpected_errors_give_one_line_with_a_hint_and_the_traceback_under_debug(capsys, monkeypatch):
+    monkeypatch.setattr(cli, "_dispatch", _boom)
+    rc, err = _run(capsys, "simulate")
+    assert rc == 1
+    assert err.strip().splitlines() == [
+        "rollersim: internal error (RuntimeError: an unforeseen bug); "
+        "rerun with --debug for the traceback, and please report it"
+    ]
+    rc, err = _run(capsys, "simulate", "--debug")
+    assert rc == 1
+    assert "Traceback (most recent call last)" in err
+    assert "an unforeseen bug" in err
+
+
+def _interrupt(argv):
+    raise KeyboardInterrupt
+
+
+def test_ctrl_c_exits_130_with_one_word(capsys, monkeypatch):
+    monkeypatch.setattr(cli, "_dispatch", _interrupt)
+    rc, err = _run(capsys, "simulate")
+    assert (rc, err.strip()) == (130, "rollersim: interrupted")
+
+
+def test_warnings_are_one_line_each(capsys, tmp_path):
+    rc, err = _run(
+        capsys, "simulate", "--preset", "nrel5mw", "--x0", "3", "--t-end", "10", "--out", str(tmp_path / "o")
+    )
+    assert rc == 0, err
+    warning_lines = [ln for ln in err.splitlines() if ln.startswith("rollersim: warning:")]
+    assert len(warning_lines) == 1
+    assert "blade.x0 = 3 m" in warning_lines[0]
+    assert "warnings.warn" not in err
