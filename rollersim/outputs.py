@@ -51,6 +51,18 @@ class OutputError(UserError, OSError):
     """An output target cannot be written; the message names it and says what to do."""
 
 
+def _writable_parent(target: Path) -> Path:
+    """The folder that will hold `target`, created if missing; `OutputError` if it cannot be written."""
+    parent = target.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{target}: cannot create the folder {parent} ({exc.strerror})") from None
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"{target}: the folder {parent} is not writable")
+    return parent
+
+
 def _check_space(parent: Path, expected_bytes: int, target: Path) -> None:
     if expected_bytes <= 0:
         return
@@ -198,13 +210,7 @@ class OutputSet:
         t = self.target
         if t.exists() and not t.is_dir():
             raise OutputError(f"{t} exists and is not a folder; choose another --out")
-        parent = t.parent
-        try:
-            parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise OutputError(f"{t}: cannot create the folder {parent} ({exc.strerror})") from None
-        if not os.access(parent, os.W_OK | os.X_OK):
-            raise OutputError(f"{t}: the folder {parent} is not writable")
+        parent = _writable_parent(t)
         self._lock_cm = _lock(t)
         self._lock_cm.__enter__()
         try:
@@ -361,11 +367,7 @@ def output_file(
     target = Path(os.path.abspath(path))
     if target.is_dir():
         raise OutputError(f"{target} is a folder; give a file name for --out")
-    parent = target.parent
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"{target}: cannot create the folder {parent} ({exc.strerror})") from None
+    parent = _writable_parent(target)
     with _lock(target):
         _remove_leftovers(target)
         if target.exists() and not (replaceable is not None and replaceable(target)):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -187,18 +188,24 @@ def test_output_file_refuses_a_foreign_file_and_replaces_its_own(tmp_path):
 # --- file-system faults: a full disk and a read-only folder (small tmpfs mounts) -----------------------
 
 
+@contextlib.contextmanager
+def _tmpfs(mnt: Path, options: str):
+    """A tmpfs mounted on `mnt` (needs mount privileges: root, as in the project's CI)."""
+    mnt.mkdir()
+    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(mnt)], capture_output=True, check=False)
+    if proc.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({proc.stderr.decode().strip()}): file-system faults need one")
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", str(mnt)], check=True)
+
+
 @pytest.fixture
 def small_tmpfs(tmp_path):
-    """A 64 KiB tmpfs; needs mount privileges (root in the project's CI)."""
-    mnt = tmp_path / "mnt"
-    mnt.mkdir()
-    proc = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mnt)], capture_output=True, check=False
-    )
-    if proc.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here ({proc.stderr.decode().strip()}): full-disk faults need one")
-    yield mnt
-    subprocess.run(["umount", str(mnt)], check=True)
+    """A 64 KiB file system: a full disk."""
+    with _tmpfs(tmp_path / "mnt", "size=64k") as mnt:
+        yield mnt
 
 
 def test_full_disk_refused_up_front_by_the_size_estimate(small_tmpfs):
@@ -232,20 +239,11 @@ def test_cli_on_a_full_disk_exits_2_in_one_line(small_tmpfs):
 
 
 def test_read_only_folder_refused_before_the_work(tmp_path):
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    proc = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(ro)], capture_output=True, check=False
-    )
-    if proc.returncode != 0:
-        pytest.skip(f"cannot mount a read-only tmpfs here ({proc.stderr.decode().strip()})")
-    try:
+    with _tmpfs(tmp_path / "ro", "ro,size=64k") as ro:
         worked = []
         with pytest.raises(OutputError, match="not writable"), OutputSet(ro / "d", command="t"):
             worked.append(True)
         assert not worked
-    finally:
-        subprocess.run(["umount", str(ro)], check=True)
 
 
 # --- whole commands: concurrent runs, signals ------------------------------------------------------
