@@ -153,10 +153,11 @@ def _parser() -> argparse.ArgumentParser:
     d.set_defaults(run=None)
     e = sub.add_parser("export-c", help="standalone C99 package of a model", add_help=False)
     e.set_defaults(run=None)
-    b = sub.add_parser("bench", help="benchmarks: sim2dof, export-c")
-    b.add_argument("which", choices=("sim2dof", "export-c"))
+    b = sub.add_parser("bench", help="benchmarks, figures and ratios measured side by side in one run")
+    b.add_argument("which", choices=("sim2dof", "export-c", "read-load"))
     b.add_argument("--t-end", type=float, default=600.0, help="simulated time of sim2dof (s)")
     b.add_argument("--repeat", type=int, default=5, help="repetitions; the best is reported")
+    b.add_argument("--n-rows", type=int, default=10_000_000, help="rows of the read-load benchmark's file")
     b.set_defaults(run=_bench)
     return ap
 
@@ -166,8 +167,10 @@ def _bench(args: argparse.Namespace) -> int:
 
     if args.which == "sim2dof":
         bench.sim2dof(t_end=args.t_end, repeat=args.repeat)
-    else:
+    elif args.which == "export-c":
         bench.export_c(repeat=args.repeat)
+    else:
+        bench.read_load(n_rows=args.n_rows)
     return 0
 
 

@@ -1,28 +1,67 @@
 """Edgewise modal loads f0(t) on the blade (paper eq. 20).
 
 A validated record, a seeded synthetic stand-in for the 13-DOF turbine model, and CSV / NetCDF I/O.
+
+Load CSV format
+---------------
+One format with two readers, `read_load` and the exported C simulator (``MODEL_sim`` of
+`rollersim.export_c`), which accept and reject exactly the same files and read the same numbers to the
+last bit (``tests/rollersim/test_load_format.py`` feeds both one corpus). `write_load` writes it.
+
+1. UTF-8 text. One byte-order mark (EF BB BF) at the very start of the file is skipped.
+2. Lines end in LF. One CR before the LF (CRLF), or at the end of the file, belongs to the line
+   ending; the last line may lack its LF. A line holds at most 4096 bytes, its ending excluded (the C
+   reader's fixed line buffer), and no control character (U+0000–U+001F except tab, and U+007F), so a
+   lone CR is an error.
+3. Spaces and tabs at either end of a line and of every cell are ignored. A line left empty is blank;
+   blank lines are allowed anywhere.
+4. Before the header, a line starting with ``#`` is a comment. ``# label: …``, ``# synthetic: …`` and
+   ``# meta.KEY: …`` (values in JSON, as `write_load` writes them, or plain text) give the record's
+   label, flag and meta; ``synthetic`` must be ``true`` or ``false``; any other comment is ignored.
+   After the header a ``#`` line is an error.
+5. The header is the first line that is neither blank nor a comment: the two cells ``t`` and ``f0``
+   (t in s, f0 in N), in that order, lower case.
+6. Every later non-blank line is one sample: exactly two cells, separated by a comma, the only
+   separator (a semicolon, tab or space between the numbers is an error). A cell is a decimal number
+   ``[+|-] digits [. [digits]] [exponent]`` or ``[+|-] . digits [exponent]``, the exponent being
+   ``(e|E) [+|-] digits``: ``-1.5e3``, ``.5``, ``2.``; no ``inf``, ``nan``, hexadecimal, ``_`` or
+   thousands separator. It is rounded to the nearest double (both readers round correctly, so they
+   agree to the last bit); a number that rounds to infinity, such as ``1e999``, is an error.
+7. At least two samples. t is strictly increasing and uniformly spaced: every step
+   ``s_k = t[k] − t[k−1]`` satisfies ``|s_k − s_1| ≤ 1e-9·s_1``, with ``s_1 = t[1] − t[0]`` the first
+   step. The first step, not the median, is the reference, so that a reader that streams the file
+   decides as one that holds all of it.
+
+The rules are checked line by line in file order: an error names the file, the first offending line
+and, for a sample, the cell (``column 2 (f0)``). `LoadRecord` applies item 7 to any record.
+
+The C simulator reads only the ``synthetic`` comment, and also needs the load to fit its run: the first
+step must equal the dt of its PARAMS.csv within 1e-9·dt, and the run starts at t[0].
+``MODEL_sim --check-load LOAD.csv`` applies the format rules alone and prints the samples as read.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import math
 import numbers
 import os
+import re
 from pathlib import Path
 
 import numpy as np
 from scipy import signal
 
-from rollersim.io import atomic_output, atomic_write_text
+from rollersim.io import atomic_output
 from rollersim.params import OMEGA_RATED, PAPER_TABLE1
-from rollersim.validation import InputError, check_finite, check_range
+from rollersim.validation import InputError, check_finite, check_memory, check_range
 
 # Relative tolerance on the time step. Times written in decimal (e.g. "599.99") carry a rounding error of
-# about 1.1e-16·|t| each, so a step between two of them is off by up to ~2.2e-16·|t|: 1e-9·dt accepts
-# every record with |t|/dt below ~4.5e6 samples (12.5 h at dt = 0.01 s), while a dropped, repeated or
-# jittered sample (a deviation of order dt, or >= 1e-6·dt for any real logger) is still caught.
+# about 1.1e-16·|t| each, so a step between two of them is off by up to ~2.2e-16·|t| from the first step:
+# 1e-9·dt accepts every record with |t|/dt below ~4.5e6 samples (12.5 h at dt = 0.01 s), while a dropped,
+# repeated or jittered sample (a deviation of order dt, or >= 1e-6·dt for any real logger) is still caught.
 _DT_RTOL = 1e-9
 
 # The paper's blade (Table 1), on which the synthetic load's default amplitudes are calibrated.
@@ -43,28 +82,52 @@ DEFAULT_BAND = (0.7, 1.3)
 
 # Butterworth band-pass of order 2·N: with N = 4 about 90 % of the noise variance lies inside the band.
 _FILTER_N = 4
+# Smallest lower band edge, in rad per sample, for which the digital Butterworth design is well conditioned.
+_MIN_BAND_PER_SAMPLE = 1e-6
 # The filter's warm-up is the number of samples over which its slowest pole decays by this factor.
 _WARMUP_DECAY = 1e-9
 
 
+# Samples per block when a record's time grid is checked: bounds the temporaries on any record length.
+_TIME_BLOCK = 1 << 20
+
+
+def _bad_steps(step, first: float):
+    """True where a step (s) breaks the grid whose first step is `first` (s): format item 7.
+
+    Works on floats and on arrays alike, with the same IEEE operations as the exported C reader's check
+    (``!(s > 0) || fabs(s - s1) > DT_RTOL * s1``), so that all three decide alike to the last bit.
+    """
+    return ~(np.asarray(step) > 0) | (np.abs(step - first) > _DT_RTOL * first)
+
+
+def _step_problem(k: int, t_prev: float, t_k: float, first: float) -> str:
+    """What is wrong with step k, from t[k−1] = `t_prev` to t[k] = `t_k` (s); `first` is t[1] − t[0] (s)."""
+    step = t_k - t_prev
+    if not step > 0:
+        return f"must be strictly increasing; t[{k}] = {t_k!r} s follows t[{k - 1}] = {t_prev!r} s"
+    return (
+        f"must be uniformly spaced; t[{k}] − t[{k - 1}] = {step!r} s but the first step t[1] − t[0] is "
+        f"{first!r} s (allowed deviation {_DT_RTOL:g} of it)"
+    )
+
+
 def _time_problem(t: np.ndarray) -> tuple[int, str] | None:
-    """Return (first bad index, what is wrong) if `t` is not strictly increasing and uniform, else None."""
-    step = np.diff(t)
-    bad = np.flatnonzero(step <= 0)
-    if bad.size:
-        k = int(bad[0]) + 1
-        return k, f"must be strictly increasing; t[{k}] = {t[k]!r} s follows t[{k - 1}] = {t[k - 1]!r} s"
-    # The median step is the reference: a single gap or repeat then gets flagged where it is,
-    # whereas the mean step would be pulled off and flag the first step instead.
-    dt = float(np.median(step))
-    bad = np.flatnonzero(np.abs(step - dt) > _DT_RTOL * dt)
-    if bad.size:
-        k = int(bad[0]) + 1
-        return k, (
-            f"must be uniformly spaced; t[{k}] − t[{k - 1}] = {step[k - 1]!r} s but the median step is "
-            f"{dt!r} s (allowed deviation {_DT_RTOL:g}·dt)"
-        )
+    """Return (first bad index, what is wrong) if `t` (at least 2 samples) breaks format item 7, else None."""
+    first = float(t[1] - t[0])
+    for start in range(1, t.size, _TIME_BLOCK):
+        bad = np.flatnonzero(_bad_steps(np.diff(t[start - 1 : start + _TIME_BLOCK]), first))
+        if bad.size:
+            k = start + int(bad[0])
+            return k, _step_problem(k, float(t[k - 1]), float(t[k]), first)
     return None
+
+
+@dataclasses.dataclass(frozen=True)
+class _Owned:
+    """An array made by this module's readers and referenced nowhere else: a record takes it uncopied."""
+
+    array: np.ndarray
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -74,8 +137,9 @@ class LoadRecord:
     Parameters
     ----------
     t : array_like
-        Sample times (s): 1-D, strictly increasing, uniformly spaced (relative tolerance 1e-9 on the
-        step), starting at any t0. Stored as a read-only float copy.
+        Sample times (s): 1-D, at least 2, strictly increasing, uniformly spaced (every step within
+        1e-9 of the first step, as item 7 of the load CSV format), starting at any t0. Stored as a
+        read-only float copy.
     f0 : array_like
         Edgewise modal load (N) at `t`, the f0 of the paper's eq. (20); same length as `t`, finite.
     label : str
@@ -101,9 +165,11 @@ class LoadRecord:
     def __post_init__(self) -> None:
         arrays = {}
         for name in ("t", "f0"):
+            value = getattr(self, name)
             try:
-                # A copy, so that the record cannot be changed through the caller's array.
-                a = np.array(getattr(self, name), dtype=float)
+                # A copy, so that the record cannot be changed through the caller's array (a reader's own
+                # arrays need none: at 10 million samples the copy would double the memory of read_load).
+                a = value.array if isinstance(value, _Owned) else np.array(value, dtype=float)
             except (TypeError, ValueError) as exc:
                 raise InputError(f"load.{name} must be an array of numbers ({exc})") from exc
             if a.ndim != 1:
@@ -186,6 +252,14 @@ def _check_band(band, omega0: float, dt: float) -> tuple[float, float]:
     lo = check_range("band[0]", lo, 0.0, math.inf, lo_open=True)
     hi = check_range("band[1]", hi, lo, math.inf, lo_open=True)
     nyquist = math.pi / dt
+    # The band-pass is designed digitally: with its lower edge below ~1e-7 of the sampling rate (rad per
+    # sample) scipy's Butterworth design loses its numerator to rounding; 1e-6 keeps a decade of margin.
+    if lo * omega0 * dt < _MIN_BAND_PER_SAMPLE:
+        raise InputError(
+            f"dt = {dt:g} s is too fine for the synthetic load's band-pass filter: band[0]·omega0·dt = "
+            f"{lo * omega0 * dt:.3g} rad per sample must be at least {_MIN_BAND_PER_SAMPLE:g}, so the smallest "
+            f"allowed dt is {_MIN_BAND_PER_SAMPLE / (lo * omega0):.3g} s"
+        )
     if hi * omega0 >= nyquist:
         raise InputError(
             f"band[1]·omega0 = {hi * omega0:g} rad/s must be below the Nyquist frequency π/dt = "
@@ -287,6 +361,12 @@ def synthetic_load(
     sos = signal.butter(_FILTER_N, [lo * omega0, hi * omega0], btype="bandpass", fs=2 * math.pi / dt, output="sos")
     _, poles, _ = signal.sos2zpk(sos)
     n_warm = math.ceil(math.log(_WARMUP_DECAY) / math.log(float(np.max(np.abs(poles)))))
+    # White noise, its filtered copy, t and f0 over the warm-up and the record, float64 each.
+    check_memory(
+        f"a synthetic load of {n_steps + 1} samples at dt = {dt:g} s (with {n_warm} warm-up samples)",
+        4 * 8 * (n_warm + n_steps + 1),
+        "raise dt or shorten t_end",
+    )
     impulse = np.zeros(n_warm)
     impulse[0] = 1.0
     noise_gain = math.sqrt(float(np.sum(signal.sosfilt(sos, impulse) ** 2)))
@@ -324,69 +404,291 @@ def _meta_value(text: str):
     return value if isinstance(value, str | numbers.Real) else text
 
 
-def _read_csv(path: Path) -> LoadRecord:
+# --- the load CSV format (module docstring) ---------------------------------------------------------------
+
+_LINE_MAX = 4096  # bytes per line, its ending excluded (item 2)
+_BOM = b"\xef\xbb\xbf"
+_SPACE = " \t"  # the only characters stripped from lines and cells (item 3); str.strip() would take more
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")  # item 6
+_NON_FINITE_WORD = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
+_CONTROL = re.compile("[\x00-\x08\x0a-\x1f\x7f]")
+_HEADER = ["t", "f0"]
+# Bytes read at a time: the working memory is a few times this on any file, and 1 MiB blocks stay in
+# cache through the passes over them (about 15 % faster than 4 MiB).
+_BLOCK = 1 << 20
+
+# Fast path for blocks of sample rows: a check of item 6 on the "shape" of every line, then pandas' C
+# parser (fast_float, correctly rounded since pandas 3.1). Bytes become class codes; runs of digits
+# collapse to one; a sample row must then be one of the 24 × 24 shapes "cell,cell" with
+# cell = S? (D | DP | DPD | PD) (E S? D)?, the grammar of _NUMBER with its digit runs collapsed.
+_LF, _COMMA, _DIGIT, _SIGN, _POINT, _EXP, _BLANK, _OTHER = (bytes([code]) for code in range(8))
+
+
+def _class_table() -> bytes:
+    """Translation table from bytes to their class codes."""
+    table = bytearray(_OTHER * 256)
+    classes = {_LF: b"\n", _COMMA: b",", _DIGIT: b"0123456789", _SIGN: b"+-", _POINT: b".", _EXP: b"eE", _BLANK: b" \t"}
+    for code, chars in classes.items():
+        for c in chars:
+            table[c] = code[0]
+    return bytes(table)
+
+
+_CLASS = _class_table()
+_ONE_TOKEN = bytes.maketrans(_SIGN + _POINT + _EXP, _DIGIT * 3)  # number characters as one class
+_CELL_SHAPES = [
+    sign + mantissa + exponent
+    for sign in (b"", _SIGN)
+    for mantissa in (_DIGIT, _DIGIT + _POINT, _DIGIT + _POINT + _DIGIT, _POINT + _DIGIT)
+    for exponent in (b"", _EXP + _DIGIT, _EXP + _SIGN + _DIGIT)
+]
+_LINE_SHAPES = frozenset([b""] + [a + _COMMA + b for a in _CELL_SHAPES for b in _CELL_SHAPES])
+
+
+def _fast_rows(block: bytes) -> tuple[np.ndarray, np.ndarray, int] | None:
+    """Parse a block of whole lines, each ending in LF, that should hold only samples and blank lines.
+
+    Returns (t, f0, number of lines) when every line obeys items 2, 3 and 6 and every value is finite; None when any
+    line does not, or when unsure: the caller then reads the block line by line (`_BodyReader.rows`),
+    which is the definition and names the offending line.
+    """
+    import pandas as pd  # noqa: PLC0415  (~0.3 s to import; only the CSV body needs it)
+
+    if b"\r" in block:
+        block = block.replace(b"\r\n", b"\n")
+        if b"\r" in block:
+            return None
+    ends = np.flatnonzero(np.frombuffer(block, dtype=np.uint8) == 0x0A)
+    if np.diff(ends, prepend=-1).max() > _LINE_MAX + 1:
+        return None
+    shapes = block.translate(_CLASS)
+    if _OTHER in shapes:
+        return None
+    if _BLANK in shapes:
+        runs = shapes.translate(_ONE_TOKEN)
+        while _BLANK * 2 in runs:
+            runs = runs.replace(_BLANK * 2, _BLANK)
+        if _DIGIT + _BLANK + _DIGIT in runs:  # a blank inside a cell
+            return None
+        shapes = shapes.translate(None, _BLANK)
+        block = block.translate(None, b" \t")
+    # Every digit that follows a digit goes: the runs collapse to one digit each.
+    codes = np.frombuffer(shapes, dtype=np.uint8)
+    digit = codes == _DIGIT[0]
+    keep = np.empty(codes.size, dtype=bool)
+    keep[0] = True
+    np.logical_not(np.logical_and(digit[1:], digit[:-1], out=keep[1:]), out=keep[1:])
+    shapes = codes[keep].tobytes()
+    rest = shapes.lstrip(_LF)
+    if not rest:
+        return np.empty(0), np.empty(0), ends.size
+    first = rest[: rest.index(_LF) + 1]
+    if first[:-1] not in _LINE_SHAPES:
+        return None
+    n_rows = len(rest) // len(first)
+    if rest != first * n_rows:  # not every row has the first row's shape (a byte comparison, ~free)
+        lines = rest.split(_LF)
+        if not _LINE_SHAPES.issuperset(lines):
+            return None
+        n_rows = len(lines) - lines.count(b"")
     try:
-        lines = path.read_text(encoding="utf-8-sig").splitlines()
+        frame = pd.read_csv(
+            io.BytesIO(block), header=None, names=_HEADER, dtype=np.float64, engine="c", na_filter=False
+        )
+    except ValueError:
+        return None
+    t, f0 = frame["t"].to_numpy(), frame["f0"].to_numpy()
+    if t.size != n_rows or not (np.isfinite(t).all() and np.isfinite(f0).all()):
+        return None
+    return t, f0, ends.size
+
+
+def _line_text(raw: bytes, where: str) -> str:
+    """One line (without its LF) as text, checked against item 2 and stripped (item 3)."""
+    if raw.endswith(b"\r"):
+        raw = raw[:-1]
+    if len(raw) > _LINE_MAX:
+        raise InputError(f"{where}: the line is longer than {_LINE_MAX} bytes")
+    try:
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise InputError(f"{path}: not UTF-8 text ({exc})") from exc
+        raise InputError(f"{where}: not UTF-8 text ({exc.reason} at byte {exc.start + 1})") from None
+    bad = _CONTROL.search(text)
+    if bad:
+        raise InputError(f"{where}: control character U+{ord(bad.group()):04X} (only tab is allowed)")
+    return text.strip(_SPACE)
+
+
+def _cell_value(cell: str, where: str, column: int) -> float:
+    """The value of one cell of a sample row (item 6)."""
+    cell = cell.strip(_SPACE)
+    name = _HEADER[column - 1]
+    if _NUMBER.fullmatch(cell):
+        value = float(cell)
+        if math.isfinite(value):
+            return value
+    if _NUMBER.fullmatch(cell) or _NON_FINITE_WORD.fullmatch(cell):
+        raise InputError(f"{where}, column {column} ({name}): {cell!r} must be finite")
+    raise InputError(f"{where}, column {column} ({name}): {cell!r} is not a number")
+
+
+class _BodyReader:
+    """The samples after the header, block by block, checked in file order (items 2, 3, 6 and 7)."""
+
+    def __init__(self, path: Path, capacity: int):
+        self.path = path
+        check_memory(f"reading {path} ({capacity} samples)", 16 * capacity, "split or resample the load")
+        # np.empty: pages of the capacity left unused are never touched, so they take no memory.
+        self.t = np.empty(capacity)
+        self.f0 = np.empty(capacity)
+        self.n = 0  # samples so far
+        self.first = math.nan  # t[1] − t[0] (s), once known
+
+    def _reserve(self, extra: int) -> None:
+        """Make room for `extra` more samples: grow by a quarter at least, refused beyond the free memory."""
+        need = self.n + extra
+        if need <= self.t.size:
+            return
+        size = max(need, self.t.size + self.t.size // 4)
+        check_memory(f"reading {self.path} ({size} samples)", 16 * size, "split or resample the load")
+        # In place: large arrays are mmap'ed, and realloc remaps them without copying (numpy zeroes the
+        # new part only).
+        for a in (self.t, self.f0):
+            a.resize(size, refcheck=False)
+
+    def rows(self, block: bytes, line: int) -> int:
+        """Add the samples of `block` (whole lines, each ending in LF), of which `line` is the first.
+
+        Returns the number of lines in `block`.
+        """
+        fast = _fast_rows(block)
+        if fast is not None and self._grid_ok(fast[0]):
+            n = fast[0].size
+            self._reserve(n)
+            self.t[self.n : self.n + n] = fast[0]
+            self.f0[self.n : self.n + n] = fast[1]
+            self.n += n
+            if self.n >= 2 and math.isnan(self.first):
+                self.first = self.t[1] - self.t[0]
+            return fast[2]
+        # The definition, line by line; it also names the first offending line.
+        lines = block.split(b"\n")[:-1]
+        self._reserve(len(lines))
+        for number, raw in enumerate(lines, start=line):
+            where = f"{self.path}, line {number}"
+            text = _line_text(raw, where)
+            if not text:
+                continue
+            if text.startswith("#"):
+                raise InputError(f"{where}: comment lines are allowed only before the header 't,f0'")
+            cells = text.split(",")
+            if len(cells) != 2:
+                raise InputError(f"{where}: {len(cells)} cells; every row needs 2 (t,f0)")
+            t, f0 = (_cell_value(cell, where, column) for column, cell in enumerate(cells, start=1))
+            if self.n >= 1:
+                if self.n == 1:
+                    self.first = t - self.t[0]
+                if _bad_steps(t - self.t[self.n - 1], self.first):
+                    problem = _step_problem(self.n, float(self.t[self.n - 1]), t, self.first)
+                    raise InputError(f"{where}, column 1 (t): t {problem}")
+            self.t[self.n], self.f0[self.n] = t, f0
+            self.n += 1
+        return len(lines)
+
+    def _grid_ok(self, t: np.ndarray) -> bool:
+        """Whether the samples `t` (s), appended to those so far, keep item 7."""
+        if t.size == 0:
+            return True
+        grid = np.concatenate((self.t[self.n - 1 : self.n], t))
+        if grid.size < 2:
+            return True
+        first = self.first if self.n >= 2 else float(grid[1] - grid[0])
+        return not _bad_steps(np.diff(grid), first).any()
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The samples read, in arrays of their own length, uncopied."""
+        for a in (self.t, self.f0):
+            a.resize(self.n, refcheck=False)
+        return self.t, self.f0
+
+
+class _Blocks:
+    """The blocks of whole lines, each ending in LF, of the binary file `f`; `line` is the caller's count.
+
+    The BOM is dropped, and an LF is added to a last line that lacks one. A line longer than the format
+    allows is refused before it is held whole, so that memory stays bounded on any file. The caller
+    adds the lines of each block to `line` (it counts them anyway), which names a line too long.
+    """
+
+    def __init__(self, f, path: Path):
+        self.f, self.path, self.line = f, path, 1
+
+    def __iter__(self):
+        carry = b""
+        data = self.f.read(_BLOCK)
+        if data.startswith(_BOM):
+            data = data[len(_BOM) :]
+        while data:
+            data = carry + data
+            cut = data.rfind(b"\n") + 1
+            carry = data[cut:]
+            if cut:
+                yield data[:cut]
+            if len(carry) > _LINE_MAX + 1:  # + 1: the CR of a CRLF
+                raise InputError(f"{self.path}, line {self.line}: the line is longer than {_LINE_MAX} bytes")
+            data = self.f.read(_BLOCK)
+        if carry:
+            yield carry + b"\n"
+
+
+def _read_csv(path: Path) -> LoadRecord:
     label, synthetic, meta = path.name, False, {}
     header_line = None
-    rows: list[tuple[float, float]] = []
-    row_lines: list[int] = []
-    for number, raw in enumerate(lines, start=1):
-        line = raw.strip()
-        if not line:
-            continue
-        where = f"{path}, line {number}"
-        if header_line is None:
-            if line.startswith("#"):
-                key, sep, value = line[1:].partition(":")
-                key, value = key.strip(), value.strip()
-                if sep and key == "label":
-                    label = str(_meta_value(value))
-                elif sep and key == "synthetic":
-                    if value not in ("true", "false"):
-                        raise InputError(f"{where}: synthetic must be 'true' or 'false'; got {value!r}")
-                    synthetic = value == "true"
-                elif sep and key.startswith("meta."):
-                    meta[key[len("meta.") :]] = _meta_value(value)
-                continue
-            if line != "t,f0":
-                raise InputError(
-                    f"{where}: the header must be exactly 't,f0' (t in s, f0 in N), after optional '#' "
-                    f"comment lines; got {raw!r}"
-                )
-            header_line = number
-            continue
-        if line.startswith("#"):
-            raise InputError(f"{where}: comment lines are allowed only before the header 't,f0'")
-        cells = line.split(",")
-        if len(cells) != 2:
-            raise InputError(f"{where}: {len(cells)} cells; every row needs 2 (t,f0)")
-        values = []
-        for column, (name, cell) in enumerate(zip(("t", "f0"), cells, strict=True), start=1):
-            try:
-                value = float(cell)
-            except ValueError:
-                raise InputError(f"{where}, column {column} ({name}): {cell.strip()!r} is not a number") from None
-            if not math.isfinite(value):
-                raise InputError(f"{where}, column {column} ({name}): {cell.strip()!r} must be finite")
-            values.append(value)
-        rows.append((values[0], values[1]))
-        row_lines.append(number)
+    with open(path, "rb") as f:
+        # Arrays for the samples of a file written by write_load (~29 bytes a row), grown if need be.
+        body = _BodyReader(path, 1024 + os.fstat(f.fileno()).st_size // 24)
+        blank = True
+        blocks = _Blocks(f, path)
+        for block in blocks:
+            start = 0
+            while header_line is None and start < len(block):
+                end = block.index(b"\n", start)
+                where = f"{path}, line {blocks.line}"
+                text = _line_text(block[start:end], where)
+                start = end + 1
+                blocks.line += 1
+                if not text:
+                    continue
+                blank = False
+                if text.startswith("#"):
+                    key, sep, value = text[1:].partition(":")
+                    key, value = key.strip(_SPACE), value.strip(_SPACE)
+                    if sep and key == "label":
+                        label = str(_meta_value(value))
+                    elif sep and key == "synthetic":
+                        if value not in ("true", "false"):
+                            raise InputError(f"{where}: synthetic must be 'true' or 'false'; got {value!r}")
+                        synthetic = value == "true"
+                    elif sep and key.startswith("meta."):
+                        meta[key[len("meta.") :]] = _meta_value(value)
+                    continue
+                if [cell.strip(_SPACE) for cell in text.split(",")] != _HEADER:
+                    raise InputError(
+                        f"{where}: the header must be exactly 't,f0' (t in s, f0 in N), after optional '#' "
+                        f"comment lines; got {text!r}"
+                    )
+                header_line = blocks.line - 1
+            if start < len(block):
+                blocks.line += body.rows(block[start:] if start else block, blocks.line)
     if header_line is None:
-        what = "the file is empty" if not any(s.strip() for s in lines) else "only comments and blank lines"
+        what = "the file is empty" if blank else "only comments and blank lines"
         raise InputError(f"{path}: no header line 't,f0' ({what})")
-    if len(rows) < 2:
+    if body.n < 2:
         raise InputError(
-            f"{path}: {len(rows)} data row(s) after the header on line {header_line}; a load needs at least 2"
+            f"{path}: {body.n} data row(s) after the header on line {header_line}; a load needs at least 2"
         )
-    data = np.array(rows)
-    problem = _time_problem(data[:, 0])
-    if problem is not None:
-        k, what = problem
-        raise InputError(f"{path}, line {row_lines[k]}, column 1 (t): t {what}")
-    return LoadRecord(t=data[:, 0], f0=data[:, 1], label=label, synthetic=synthetic, meta=meta)
+    t, f0 = body.arrays()
+    return LoadRecord(t=_Owned(t), f0=_Owned(f0), label=label, synthetic=synthetic, meta=meta)
 
 
 _SECONDS = ("s", "second", "seconds")
@@ -452,10 +754,12 @@ def _read_netcdf(path: Path) -> LoadRecord:
 def read_load(path: str | os.PathLike) -> LoadRecord:
     """Read an edgewise modal load from CSV (``.csv``) or NetCDF (``.nc``).
 
-    CSV: optional ``#`` comment lines, then the header line exactly ``t,f0``, then one row per sample,
-    t in s and f0 in N. Comment lines ``# label: …``, ``# synthetic: true|false`` and ``# meta.KEY: …``
-    (as written by `write_load`; values in JSON, or plain text) restore the record's label, flag and meta.
-    Blank lines are ignored.
+    CSV: the load CSV format of this module's docstring (``#`` comment lines, the header ``t,f0``, one
+    row per sample, t in s and f0 in N), the format the exported C simulator reads too. Comment lines
+    ``# label: …``, ``# synthetic: true|false`` and ``# meta.KEY: …`` (as written by `write_load`) restore
+    the record's label, flag and meta. The file is streamed in blocks of 1 MiB into float64 arrays
+    (16 bytes per sample, plus a few blocks of working memory): 10 million samples (289 MB) take about
+    3.7 s of CPU and 0.23 GB beyond the interpreter's own (``rollersim bench read-load``).
 
     NetCDF: a 1-D variable ``f0`` (N) and a time variable ``t`` or coordinate ``time`` (s, or
     "seconds since …"); global attributes ``label``, ``synthetic`` (0/1) and ``meta.KEY`` as written by
@@ -474,8 +778,9 @@ def read_load(path: str | os.PathLike) -> LoadRecord:
     Raises
     ------
     InputError
-        If the file is missing, empty or malformed (wrong or missing header, ragged row, non-numeric or
-        non-finite cell, non-uniform time); the message names the file, the line (or index) and the column.
+        If the file is missing, empty or breaks the format (wrong or missing header, ragged row,
+        non-numeric or non-finite cell, non-uniform time, ...); the message names the file, the first
+        offending line (or index) and the column.
     """
     p = Path(path)
     suffix = p.suffix.lower()
@@ -486,12 +791,22 @@ def read_load(path: str | os.PathLike) -> LoadRecord:
     return _read_csv(p) if suffix == ".csv" else _read_netcdf(p)
 
 
+# Samples formatted per write: bounds the text held in memory to a few MB on any record length.
+_WRITE_BLOCK = 1 << 16
+
+
+def _json(value) -> str:
+    """`value` as one line of JSON, with DEL (the one control character JSON leaves raw) escaped too."""
+    return json.dumps(value, ensure_ascii=False).replace("\x7f", "\\u007f")
+
+
 def write_load(record: LoadRecord, path: str | os.PathLike) -> Path:
     """Write `record` atomically to CSV, or to NetCDF (netCDF3, scipy engine) when `path` ends in ``.nc``.
 
-    The CSV holds ``#`` header comments with the label, the synthetic flag and every meta entry (JSON
-    values), then ``t,f0`` and one row per sample with shortest round-trip float text, so that
-    `read_load` gives back an identical record.
+    The CSV (load CSV format of the module docstring) holds ``#`` header comments with the label, the
+    synthetic flag and every meta entry (JSON values), then ``t,f0`` and one row per sample with
+    shortest round-trip float text, so that `read_load`, and the exported C simulator, read back
+    identical numbers. It is written in blocks, so that memory stays bounded on any record length.
 
     Parameters
     ----------
@@ -504,11 +819,20 @@ def write_load(record: LoadRecord, path: str | os.PathLike) -> Path:
     -------
     pathlib.Path
         `path`.
+
+    Raises
+    ------
+    InputError
+        If a meta key is empty, holds ``:`` or a control character or starts or ends with a space or
+        tab, or if a header line would exceed the format's 4096 bytes; nothing is written.
     """
     p = Path(path)
     for key in record.meta:
-        if any(c in key for c in ":\r\n") or not key:
-            raise InputError(f"load.meta key {key!r} cannot be written: it must be non-empty, without ':' or newlines")
+        if not key or ":" in key or _CONTROL.search(key) or key != key.strip(_SPACE):
+            raise InputError(
+                f"load.meta key {key!r} cannot be written: it must be non-empty, without ':' or control "
+                "characters, and not start or end with a space or tab"
+            )
     if p.suffix.lower() == ".nc":
         import xarray as xr  # noqa: PLC0415  (see _read_netcdf)
 
@@ -523,11 +847,21 @@ def write_load(record: LoadRecord, path: str | os.PathLike) -> Path:
             ds.to_netcdf(tmp, engine="scipy")
         return p
     header = [
-        "# rollersim edgewise modal load: t in s, f0 in N",
-        f"# label: {json.dumps(record.label, ensure_ascii=False)}",
-        f"# synthetic: {json.dumps(record.synthetic)}",
-        *(f"# meta.{k}: {json.dumps(v, ensure_ascii=False)}" for k, v in record.meta.items()),
-        "t,f0",
+        ("label", "# rollersim edgewise modal load: t in s, f0 in N"),
+        ("label", f"# label: {_json(record.label)}"),
+        ("synthetic", f"# synthetic: {_json(record.synthetic)}"),
+        *((f"meta[{k!r}]", f"# meta.{k}: {_json(v)}") for k, v in record.meta.items()),
     ]
-    rows = (f"{a!r},{b!r}" for a, b in zip(record.t.tolist(), record.f0.tolist(), strict=True))
-    return atomic_write_text(p, "\n".join([*header, *rows]) + "\n")
+    for field, line in header:
+        if len(line.encode("utf-8")) > _LINE_MAX:
+            raise InputError(
+                f"load.{field} cannot be written: its CSV line would be {len(line.encode('utf-8'))} bytes "
+                f"long; the load format allows {_LINE_MAX}"
+            )
+    with atomic_output(p) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as f:
+        f.write("\n".join([*(line for _, line in header), "t,f0"]) + "\n")
+        for start in range(0, record.t.size, _WRITE_BLOCK):
+            t = record.t[start : start + _WRITE_BLOCK].tolist()
+            f0 = record.f0[start : start + _WRITE_BLOCK].tolist()
+            f.write("".join(f"{a!r},{b!r}\n" for a, b in zip(t, f0, strict=True)))
+    return p

@@ -23,6 +23,8 @@ BAD = [
     (["simulate", "--eps", "0.1"], "--eps applies only to --friction smooth"),
     (["simulate", "--load", "f.csv", "--t-end", "10"], "--t-end applies only to --load synthetic"),
     (["simulate", "--load", "f.csv", "--seed", "2", "--dt", "0.1"], "--dt, --seed apply only to --load synthetic"),
+    (["simulate", "--dt", "1e-12", "--t-end", "1e-10"], "too fine for the synthetic load's band-pass filter"),
+    (["simulate", "--dt", "1e-6", "--t-end", "1e7"], "needs about"),
     (["export-c", "--model", "nope"], "nope"),
 ]
 

@@ -170,7 +170,8 @@ def test_cmake_build(case, tmp_path):
 
 
 def one_sample_load(tmp_path):
-    return write_load(tmp_path / "L0.csv", [0.0])
+    # The shortest valid load: two samples, one RK4 step (both readers refuse a one-row record).
+    return write_load(tmp_path / "L0.csv", [0.0, 0.0])
 
 
 @pytest.mark.parametrize(
@@ -234,7 +235,9 @@ def test_c_ranges_are_python_ranges(case, tmp_path):
             except InputError:
                 python_ok = False
             proc = run(case["exe"]["double"], write_params(tmp_path / "P.csv", values), load)
-            assert proc.returncode == (0 if python_ok else 3), (name, v, proc.stderr)
+            # Exit 4: the one step diverged, possible for extreme valid values (Re = 5e-324); 3: refused.
+            assert proc.returncode in (0, 3, 4), (name, v, proc.stderr)
+            assert (proc.returncode != 3) == python_ok, (name, v, proc.stderr)
             n += 1
     assert n > 40
 

@@ -74,6 +74,13 @@ def test_record_rejects(t, f0, match):
         LoadRecord(t=t, f0=f0, label="x", synthetic=False)
 
 
+def test_the_first_step_is_the_reference():
+    # A wrong first step is reported at the first step that differs from it (format item 7: a streaming
+    # reader, such as the exported C one, knows no median).
+    with pytest.raises(InputError, match=r"t\[2\] − t\[1\] = 1\.0 s but the first step t\[1\] − t\[0\] is 2\.0 s"):
+        LoadRecord(t=[0.0, 2.0, 3.0, 4.0], f0=np.zeros(4), label="x", synthetic=False)
+
+
 def test_uniform_tolerance():
     # Times written in decimal with two digits over 600 s at 0.01 s carry ~1e-13 s of rounding: accepted.
     t = np.array([float(f"{k * 0.01:.2f}") for k in range(60001)])
@@ -234,6 +241,19 @@ def test_round_trip_measured_record(tmp_path):
     back = read_load(write_load(r, tmp_path / "m.csv"))
     assert np.array_equal(back.f0, r.f0)
     assert (back.label, back.synthetic, back.meta) == (r.label, False, {})
+
+
+def test_round_trip_across_write_and_read_blocks(tmp_path):
+    # More samples than one write block (65 536) and than the reader's first guess of the row count
+    # (rows of ~8 bytes, the guess assumes ~24): both growth paths, and the record comes back bit for bit.
+    n = 100_000
+    r = LoadRecord(t=np.arange(n, dtype=float), f0=np.zeros(n), label="short rows", synthetic=False)
+    path = write_load(r, tmp_path / "short.csv")
+    assert path.stat().st_size < 12 * n
+    back = read_load(path)
+    assert np.array_equal(back.t, r.t)
+    assert np.array_equal(back.f0, r.f0)
+    assert not back.t.flags.writeable
 
 
 def test_read_hand_written_csv(tmp_path):
