@@ -36,6 +36,11 @@ def _progress(what: str):
 _SYNTHETIC_DEFAULTS = {"t_end": 600.0, "dt": 0.01, "seed": 0}
 
 
+#: Sections of `rollersim validate`: name → "module:function", the function taking (out_dir, quick) and
+#: returning its Markdown, having written its plots into out_dir.
+_VALIDATION_SECTIONS = {"wind": "rollersim.wind.validation:section"}
+
+
 def _check_options(args: argparse.Namespace) -> None:
     """Refuse options that do not apply to this run, rather than ignore them."""
     from rollersim.validation import InputError  # noqa: PLC0415
@@ -154,11 +159,18 @@ def _parser() -> argparse.ArgumentParser:
     e = sub.add_parser("export-c", help="standalone C99 package of a model", add_help=False)
     e.set_defaults(run=None)
     b = sub.add_parser("bench", help="benchmarks, figures and ratios measured side by side in one run")
-    b.add_argument("which", choices=("sim2dof", "export-c", "read-load"))
+    b.add_argument("which", choices=("sim2dof", "export-c", "read-load", "loads"))
     b.add_argument("--t-end", type=float, default=600.0, help="simulated time of sim2dof (s)")
     b.add_argument("--repeat", type=int, default=5, help="repetitions; the best is reported")
     b.add_argument("--n-rows", type=int, default=10_000_000, help="rows of the read-load benchmark's file")
+    b.add_argument("--quick", action="store_true", help="reduced sizes (as in CI)")
     b.set_defaults(run=_bench)
+
+    v = sub.add_parser("validate", help="validation report (Markdown and plots) against models and references")
+    v.add_argument("sections", nargs="*", help=f"of {', '.join(_VALIDATION_SECTIONS)} (default: all)")
+    v.add_argument("--out", default="rollersim-validate", help="output folder (default rollersim-validate)")
+    v.add_argument("--quick", action="store_true", help="reduced record lengths (as in CI)")
+    v.set_defaults(run=_validate)
     return ap
 
 
@@ -169,8 +181,35 @@ def _bench(args: argparse.Namespace) -> int:
         bench.sim2dof(t_end=args.t_end, repeat=args.repeat)
     elif args.which == "export-c":
         bench.export_c(repeat=args.repeat)
-    else:
+    elif args.which == "read-load":
         bench.read_load(n_rows=args.n_rows)
+    else:
+        from rollersim.wind import bench as wind_bench  # noqa: PLC0415
+
+        wind_bench.field(quick=args.quick)
+    return 0
+
+
+def _validate(args: argparse.Namespace) -> int:
+    import importlib  # noqa: PLC0415
+
+    from rollersim.outputs import OutputSet  # noqa: PLC0415
+    from rollersim.validation import InputError  # noqa: PLC0415
+
+    names = args.sections or list(_VALIDATION_SECTIONS)
+    unknown = [n for n in names if n not in _VALIDATION_SECTIONS]
+    if unknown:
+        raise InputError(
+            f"validate: unknown section(s) {', '.join(unknown)}; allowed: {', '.join(_VALIDATION_SECTIONS)}"
+        )
+    with OutputSet(args.out, command="validate") as out:
+        parts = ["# rollersim validation report", ""]
+        for name in names:
+            module, func = _VALIDATION_SECTIONS[name].split(":")
+            print(f"validating {name} ...", file=sys.stderr, flush=True)
+            parts.append(getattr(importlib.import_module(module), func)(out.folder, quick=args.quick))
+        out.path("report.md").write_text("\n".join(parts) + "\n", encoding="utf-8")
+    print(f"wrote {Path(args.out) / 'report.md'} and its plots")
     return 0
 
 

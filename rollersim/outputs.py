@@ -253,6 +253,13 @@ class OutputSet:
         """Refuse now (`OutputError`) if the results, estimated at `n_bytes`, do not fit the free space."""
         _check_space(self.target.parent, int(n_bytes), self.target)
 
+    @property
+    def folder(self) -> Path:
+        """The staging folder: whatever is written into it (top-level entries) belongs to the set."""
+        if self._stage is None:
+            raise RuntimeError("OutputSet.folder outside the `with` block")
+        return self._stage
+
     def path(self, name: str) -> Path:
         """The staged path of the result file `name` (a plain file name, no folders)."""
         if self._stage is None:
@@ -286,11 +293,13 @@ class OutputSet:
         for name in self._files:
             if not (stage / name).exists():
                 raise RuntimeError(f"{name} was announced but not written")
+        self._files = sorted(e.name for e in stage.iterdir() if e.name != RECORD)
         record = {"schema": RECORD_SCHEMA, "command": self.command, "files": sorted(self._files)}
         (stage / RECORD).write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
         for name in [*self._files, RECORD]:
-            with open(stage / name, "rb") as f:
-                os.fsync(f.fileno())
+            if (stage / name).is_file():
+                with open(stage / name, "rb") as f:
+                    os.fsync(f.fileno())
         if self._previous is None:
             if t.exists():
                 raise OutputError(f"{t} appeared while the results were computed; nothing was written")

@@ -26,12 +26,13 @@ BAD = [
     (["simulate", "--dt", "1e-12", "--t-end", "1e-10"], "too fine for the synthetic load's band-pass filter"),
     (["simulate", "--dt", "1e-6", "--t-end", "1e7"], "needs about"),
     (["export-c", "--model", "nope"], "nope"),
+    (["validate", "nope"], "validate: unknown section(s) nope"),
 ]
 
 
 @pytest.mark.parametrize(("argv", "expected"), BAD, ids=[" ".join(a) for a, _ in BAD])
 def test_expected_errors_are_one_line_exit_2(capsys, tmp_path, argv, expected):
-    rc, err = _run(capsys, *argv, *(["--out", str(tmp_path / "o")] if argv[0] != "export-c" else []))
+    rc, err = _run(capsys, *argv, *(["--out", str(tmp_path / "o")] if argv[0] == "simulate" else []))
     assert rc == 2, err
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
@@ -86,3 +87,16 @@ def test_warnings_are_one_line_each(capsys, tmp_path):
     assert len(warning_lines) == 1
     assert "blade.x0 = 3 m" in warning_lines[0]
     assert "warnings.warn" not in err
+
+
+def fake_section(out_dir, quick=False):
+    (out_dir / "fake.png").write_bytes(b"png")
+    return f"## fake (quick={quick})\n"
+
+
+def test_validate_writes_its_sections_and_plots_as_one_set(capsys, tmp_path, monkeypatch):
+    monkeypatch.setitem(cli._VALIDATION_SECTIONS, "fake", f"{__name__}:fake_section")
+    rc, err = _run(capsys, "validate", "fake", "--quick", "--out", str(tmp_path / "v"))
+    assert rc == 0, err
+    assert sorted(p.name for p in (tmp_path / "v").iterdir()) == [".rollersim-output.json", "fake.png", "report.md"]
+    assert "## fake (quick=True)" in (tmp_path / "v" / "report.md").read_text()
