@@ -8,15 +8,16 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
 #: Model modules, each with a ``models()`` returning `derive.spec.ModelSpec` objects.
-MODEL_MODULES = ("derive.blade_roller",)
+MODEL_MODULES = ("derive.blade_roller", "derive.turbine")
 
 #: The models those modules define, by artefact name (kept in step by a test).
-MODEL_NAMES = ("blade_roller", "blade")
+MODEL_NAMES = ("blade_roller", "blade", "turbine13", "turbine16")
 
 
 def check(generated_dir: Path, root: Path = ROOT) -> list[str]:
@@ -46,10 +47,14 @@ def regenerate(out_dir: Path, root: Path = ROOT, log=print) -> list[dict]:
 
     manifests = []
     for modname in MODEL_MODULES:
-        for spec in importlib.import_module(modname).models():
+        start = time.perf_counter()
+        specs = importlib.import_module(modname).models()  # the energies
+        log(f"energies of {modname}: {time.perf_counter() - start:.1f} s")
+        for spec in specs:
+            start = time.perf_counter()
             data = emit(spec, root, out_dir)
             ops = ", ".join(f"{k} {v['n_instructions']}" for k, v in data["functions"].items())
-            log(f"derived {spec.name}: {ops} instructions")
+            log(f"derived {spec.name} in {time.perf_counter() - start:.1f} s: {ops} instructions")
             manifests.append(data)
     return manifests
 
@@ -69,8 +74,34 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         print(f"artefacts in {args.out} are current")
         return 0
-    regenerate(args.out)
+    from rollersim.outputs import OutputSet  # noqa: PLC0415
+    from rollersim.validation import UserError  # noqa: PLC0415
+
+    try:
+        # All models as one set: a reader of generated/ sees the old artefacts or the new ones, never a mix,
+        # and a killed derivation leaves generated/ as it was.
+        with OutputSet(args.out, command="derive", owned=artefact_files) as out:
+            regenerate(out.folder)
+    except UserError as exc:
+        print(f"rollersim derive: error: {exc}", file=sys.stderr)
+        return 2
     return 0
+
+
+def artefact_files(folder: Path) -> set[str]:
+    """The files of `folder` that derive writes: every model's artefacts, by name and by its manifest."""
+    import json  # noqa: PLC0415
+
+    from rollersim.outputs import RECORD  # noqa: PLC0415
+
+    names = {RECORD, *(f"{m}.{ext}" for m in MODEL_NAMES for ext in ("casadi", "c", "h", "json"))}
+    for path in Path(folder).glob("*.json"):
+        try:
+            listed = json.loads(path.read_text()).get("artefacts", {})
+        except (OSError, ValueError, AttributeError):
+            continue
+        names |= {n for n in listed if isinstance(n, str) and "/" not in n}
+    return names
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ import platform
 import shutil
 import tempfile
 from collections.abc import Callable
+from functools import cache
 from pathlib import Path
 
 import casadi as ca
@@ -182,21 +183,31 @@ def hoist(exprs: list[sp.Expr], params: set[sp.Symbol]) -> tuple[list[sp.Expr], 
     """
     index: dict[sp.Expr, sp.Symbol] = {}
     reduced = []
+    frozen = frozenset(params)
     for e in exprs:
-        groups: dict[sp.Expr, sp.Expr] = {}
-        for term in sp.Add.make_args(sp.expand(e)):
-            pc, sc = [], []
-            for factor in sp.Mul.make_args(term):
-                (pc if factor.free_symbols <= params else sc).append(factor)
-            key = sp.Mul(*sc)
-            groups[key] = groups.get(key, sp.S.Zero) + sp.Mul(*pc)
         out = sp.S.Zero
-        for monomial, coef in groups.items():
+        for monomial, coef in _monomial_groups(e, frozen):
             if coef not in index:
                 index[coef] = sp.Symbol(f"coef_{len(index)}", real=True)
             out += index[coef] * monomial
         reduced.append(out)
     return list(index), reduced
+
+
+@cache
+def _monomial_groups(e: sp.Expr, params: frozenset) -> tuple[tuple[sp.Expr, sp.Expr], ...]:
+    """(monomial, parameter-only coefficient) pairs of the expanded e, in order of first appearance.
+
+    Cached: the variants of a model share most rows of M and f.
+    """
+    groups: dict[sp.Expr, sp.Expr] = {}
+    for term in sp.Add.make_args(sp.expand(e)):
+        pc, sc = [], []
+        for factor in sp.Mul.make_args(term):
+            (pc if factor.free_symbols <= params else sc).append(factor)
+        key = sp.Mul(*sc)
+        groups[key] = groups.get(key, sp.S.Zero) + sp.Mul(*pc)
+    return tuple(groups.items())
 
 
 def harmonics(
@@ -240,8 +251,23 @@ def _matrix(exprs: list[ca.SX], rows: int, cols: int) -> ca.SX:
     return ca.vertcat(*[ca.horzcat(*exprs[i * cols : (i + 1) * cols]) for i in range(rows)])
 
 
+def _scaled_solve(M: ca.SX, f: ca.SX) -> ca.SX:
+    """M⁻¹f with symmetric diagonal scaling: D M D y = D f, x = D y, D = diag(M)^(-1/2).
+
+    CasADi's symbolic solve does not pivot; on the turbine's M (entries from ~1e2 kg to ~1e7 kg m²,
+    cond ≈ 1e6) it loses 5 digits (1e-10 relative against a 40-digit solve), with the scaling (cond ≈ 40)
+    it keeps 1e-15, for 8 % more instructions. M is positive definite, so its diagonal is positive.
+    """
+    d = 1 / ca.sqrt(ca.diag(M))
+    return d * ca.solve(M * (d @ d.T), d * f)
+
+
 def build_functions(spec: ModelSpec) -> list[ca.Function]:
-    """The model's CasADi Functions (see module docstring), in a fixed order."""
+    """The model's CasADi Functions (see module docstring), in a fixed order.
+
+    ``spec.options["solve"] == "scaled"`` solves M q̈ = f with diagonal scaling (`_scaled_solve`).
+    """
+    solve = _scaled_solve if spec.options.get("solve") == "scaled" else ca.solve
     sys0 = spec.default
     n = len(sys0.q)
     nx, nu, npar = len(spec.states), len(spec.inputs), len(spec.params)
@@ -262,7 +288,7 @@ def build_functions(spec: ModelSpec) -> list[ca.Function]:
     functions = []
     for variant, system in spec.variants.items():
         suffix = f"_{variant}" if variant else ""
-        eom: EquationsOfMotion = equations_of_motion(system)
+        eom: EquationsOfMotion = equations_of_motion(system, spec.options.get("lagrange", "chain"))
         used = set().union(*(e.free_symbols for e in (*eom.M, *eom.f)))
         inert = {s for s in system.params if s not in vector}
         if used & inert:
@@ -275,14 +301,14 @@ def build_functions(spec: ModelSpec) -> list[ca.Function]:
             f"{spec.name}_coeffs{suffix}", [p], [ca.cse(ca.vertcat(*translate(coefs, leaves)))], ["p"], ["c"]
         )
         Mf_c = translate(reduced, {**leaves, **dict(zip(csyms, ca.vertsplit(c), strict=True))})
-        xdot_c = ca.cse(ca.vertcat(x[n:], ca.solve(_matrix(Mf_c[: n * n], n, n), ca.vertcat(*Mf_c[n * n :]))))
+        xdot_c = ca.cse(ca.vertcat(x[n:], solve(_matrix(Mf_c[: n * n], n, n), ca.vertcat(*Mf_c[n * n :]))))
         xdot_coeffs = ca.Function(
             f"{spec.name}_xdot_coeffs{suffix}", [x, u, t, p, c], [xdot_c], ["x", u_name, "t", "p", "c"], ["xdot"]
         )
         Mf = translate([*eom.M, *eom.f], leaves)
         M = _matrix(Mf[: n * n], n, n)
         f = ca.vertcat(*Mf[n * n :])
-        xdot = ca.cse(ca.vertcat(x[n:], ca.solve(M, f)))
+        xdot = ca.cse(ca.vertcat(x[n:], solve(M, f)))
         functions.append(
             ca.Function(f"{spec.name}_xdot{suffix}", [x, u, t, p], [xdot], ["x", u_name, "t", "p"], ["xdot"])
         )
@@ -291,8 +317,10 @@ def build_functions(spec: ModelSpec) -> list[ca.Function]:
         h = ca.SX.sym("h", 2 * nh)
         hsyms = {sp.Symbol(f"hs_{i}", real=True): h[i] for i in range(nh)}
         hsyms |= {sp.Symbol(f"hc_{i}", real=True): h[nh + i] for i in range(nh)}
-        Mf_h = translate(with_h, {**leaves, **dict(zip(csyms, ca.vertsplit(c), strict=True)), **hsyms})
-        xdot_h = ca.cse(ca.vertcat(x[n:], ca.solve(_matrix(Mf_h[: n * n], n, n), ca.vertcat(*Mf_h[n * n :]))))
+        # Without harmonics the expressions are those of xdot_coeffs: reuse their translation.
+        c_leaves = {**leaves, **dict(zip(csyms, ca.vertsplit(c), strict=True))}
+        Mf_h = Mf_c if not nh else translate(with_h, {**c_leaves, **hsyms})
+        xdot_h = ca.cse(ca.vertcat(x[n:], solve(_matrix(Mf_h[: n * n], n, n), ca.vertcat(*Mf_h[n * n :]))))
         om_ph = translate([e for pair in pairs for e in pair], leaves)
         harm = ca.Function(
             f"{spec.name}_harmonics{suffix}",
@@ -315,9 +343,28 @@ def build_functions(spec: ModelSpec) -> list[ca.Function]:
         if not variant:
             functions.append(ca.Function(f"{spec.name}_M", [x, t, p], [ca.cse(M)], ["x", "t", "p"], ["M"]))
             zero = dict.fromkeys(sorted(inert, key=str), 0)
-            energies = [e.subs(zero) for e in (system.T, system.U, jacobi_integral(system))]
+            h = jacobi_integral(system, spec.options.get("lagrange", "chain"))
+            energies = [e.subs(zero) for e in (system.T, system.U, h)]
             T, U, h = (ca.cse(e) for e in translate(energies, leaves))
             functions.append(ca.Function(f"{spec.name}_energy", [x, t, p], [T, U, h], ["x", "t", "p"], ["T", "U", "h"]))
+    standard = {"x": x, "t": t, "p": p, u_name: u}
+    for extra in spec.extra:
+        args = {k: standard[k] for k in extra.args if k in standard}
+        arg_leaves = dict(leaves)
+        for k, qs in extra.extra_args.items():
+            args[k] = ca.SX.sym(k, len(qs))
+            arg_leaves |= {s.symbol: args[k][i] for i, s in enumerate(qs)}
+        names = [k for k, _ in extra.outputs]
+        mats = [mat for _, mat in extra.outputs]
+        flat = translate([e for mat in mats for e in mat], arg_leaves)
+        outs, k = [], 0
+        for mat in mats:
+            outs.append(_matrix(flat[k : k + mat.rows * mat.cols], mat.rows, mat.cols))
+            k += mat.rows * mat.cols
+        outs = ca.cse(outs)
+        functions.append(
+            ca.Function(f"{spec.name}_{extra.what}", [args[k] for k in extra.args], outs, list(extra.args), names)
+        )
     return functions
 
 
@@ -335,6 +382,11 @@ def _describe(spec: ModelSpec, functions: list[ca.Function]) -> dict:
         "time": quantities([spec.time])[0],
         "parameters": quantities(spec.params),
         "variants": list(spec.variants),
+        **(
+            {"extra_arguments": {k: quantities(qs) for e in spec.extra for k, qs in e.extra_args.items()}}
+            if spec.extra
+            else {}
+        ),
         "functions": {
             fn.name(): {
                 "inputs": [fn.name_in(i) for i in range(fn.n_in())],

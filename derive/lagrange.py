@@ -19,6 +19,7 @@ first-order ODE ẋ = [q̇; M⁻¹ f] is formed numerically by the emitter.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import sympy as sp
 
@@ -96,8 +97,25 @@ class EquationsOfMotion:
         return self.M * qdd - self.f
 
 
-def equations_of_motion(system: LagrangianSystem) -> EquationsOfMotion:
-    """Apply Lagrange's equations to `system` and return M and f (see module docstring)."""
+def equations_of_motion(system: LagrangianSystem, method: str = "chain") -> EquationsOfMotion:
+    """Apply Lagrange's equations to `system` and return M and f (see module docstring).
+
+    Parameters
+    ----------
+    system : LagrangianSystem
+        The energies and forces.
+    method : {"chain", "polynomial"}
+        ``"chain"`` differentiates L as a whole, as SymPy expressions. ``"polynomial"`` computes the same
+        M and f in a SymPy polynomial ring whose generators are the energies' atoms (symbols, sines,
+        cosines, negative powers), differentiating by the chain rule through the atoms
+        (`_polynomial_equations`): for the 16-DOF turbine 2 s instead of ~60 s, and M and f come out
+        expanded, as `derive.emit.hoist` wants them. It needs T and U polynomial in their atoms.
+    """
+    if method == "polynomial":
+        M, f = _polynomial_equations(system.T, system.U, system.q, system.qd, system.t)
+        return EquationsOfMotion(system, M, sp.Matrix([Qi + fi for Qi, fi in zip(system.Q, f, strict=True)]))
+    if method != "chain":
+        raise ValueError(f"method = {method!r} is not one of 'chain', 'polynomial'")
     L = system.lagrangian
     q, qd, t = system.q, system.qd, system.t
     n = len(q)
@@ -115,11 +133,18 @@ def equations_of_motion(system: LagrangianSystem) -> EquationsOfMotion:
     return EquationsOfMotion(system, M, f)
 
 
-def jacobi_integral(system: LagrangianSystem) -> sp.Expr:
+def jacobi_integral(system: LagrangianSystem, method: str = "chain") -> sp.Expr:
     """The Jacobi (energy) integral h = Σ q̇ᵢ ∂L/∂q̇ᵢ − L (J).
 
-    Conserved along the motion when L does not depend explicitly on t and Q = 0.
+    Conserved along the motion when L does not depend explicitly on t and Q = 0. `method` as in
+    `equations_of_motion` (``"polynomial"``: in the ring of the energies' atoms, expanded).
     """
+    if method == "polynomial":
+        gens = _generators((system.T, system.U), ())
+        R, *elements = sp.ring(gens, sp.QQ)
+        G = dict(zip(gens, elements, strict=True))
+        Lp = R(system.T) - R(system.U)
+        return sum((Lp.diff(G[r]) * G[r] for r in system.qd if r in G), -Lp).as_expr()
     L = system.lagrangian
     return sum(qdi * sp.diff(L, qdi) for qdi in system.qd) - L
 
@@ -129,3 +154,58 @@ def time_derivative(
 ) -> sp.Expr:
     """Total time derivative of expr(q, t) by the chain rule: Σ ∂expr/∂qᵢ q̇ᵢ + ∂expr/∂t."""
     return sum(sp.diff(expr, c) * r for c, r in zip(coords, rates, strict=True)) + sp.diff(expr, t)
+
+
+def _generators(exprs, variables) -> list[sp.Expr]:
+    """The atoms of `exprs` as polynomial-ring generators, sorted structurally (hash-seed independent).
+
+    Atoms are symbols, function applications and non-polynomial powers, closed under differentiation by
+    `variables`.
+    """
+    gens: set[sp.Expr] = set()
+    todo = list(exprs)
+    while todo:
+        for node in sp.preorder_traversal(todo.pop()):
+            atom = isinstance(node, (sp.Symbol, sp.Function)) or (
+                isinstance(node, sp.Pow) and not (node.exp.is_Integer and node.exp >= 0)
+            )
+            if atom and node not in gens:
+                gens.add(node)
+                if not isinstance(node, sp.Symbol):
+                    todo += [sp.diff(node, v) for v in variables if node.has(v)]
+    return sorted(gens, key=sp.default_sort_key)
+
+
+@lru_cache(maxsize=8)
+def _polynomial_equations(T, U, q, qd, t) -> tuple[sp.Matrix, list[sp.Expr]]:
+    """M and the conservative part of f by polynomial-ring arithmetic (cached: variants share T and U).
+
+    With p_i = ∂T/∂q̇_i: M_ij = ∂p_i/∂q̇_j and f_i = ∂T/∂q_i − ∂U/∂q_i − Σ_k ∂p_i/∂q_k q̇_k − ∂p_i/∂t, where
+    ∂/∂v of a polynomial in the atoms a is Σ_a ∂P/∂a · ∂a/∂v.
+    """
+    variables = (*q, t)
+    gens = _generators((T, U), variables)
+    R, *elements = sp.ring(gens, sp.QQ)
+    G = dict(zip(gens, elements, strict=True))
+    chain = {
+        v: [(G[a], R(sp.diff(a, v))) for a in gens if not isinstance(a, sp.Symbol) and a.has(v)] for v in variables
+    }
+
+    def d(P, v):
+        out = P.diff(G[v]) if v in G else R.zero
+        for a, da in chain[v]:
+            out += P.diff(a) * da
+        return out
+
+    Tp, Up = R(T), R(U)
+    n = len(q)
+    p = [Tp.diff(G[r]) if r in G else R.zero for r in qd]
+    M = sp.Matrix(n, n, lambda i, j: p[i].diff(G[qd[j]]).as_expr() if qd[j] in G else sp.S.Zero)
+    rates = [G.get(r, R.zero) for r in qd]
+    f = []
+    for i in range(n):
+        fi = d(Tp, q[i]) - d(Up, q[i]) - d(p[i], t)
+        for k in range(n):
+            fi -= d(p[i], q[k]) * rates[k]
+        f.append(fi.as_expr())
+    return M, f

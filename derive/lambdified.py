@@ -18,7 +18,7 @@ from derive.spec import ModelSpec
 def lambdified(spec: ModelSpec, variant: str = "") -> tuple[Callable, Callable]:
     """``M(x, t, p)`` and ``f(x, u, t, p)`` of a model variant as NumPy functions (dense arrays)."""
     system = spec.variants[variant]
-    eom = equations_of_motion(system)
+    eom = equations_of_motion(system, spec.options.get("lagrange", "chain"))
     vector = {s.symbol for s in spec.params}
     inert = {s: 0 for s in system.params if s not in vector}
     xs = [s.symbol for s in spec.states]

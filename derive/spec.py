@@ -24,6 +24,32 @@ class Quantity:
 
 
 @dataclass(frozen=True)
+class ExtraFunction:
+    """A further generated function ``{model}_{what}`` of model quantities other than M and f.
+
+    Attributes
+    ----------
+    what : str
+        Name suffix of the function.
+    args : tuple of str
+        Argument names in order: ``"x"``, ``"u"``, ``"t"``, ``"p"`` are the model's; others are declared in
+        `extra_args`.
+    extra_args : dict of str to tuple of Quantity
+        The further arguments' entries, in order (listed in the manifest under ``extra_arguments``).
+    outputs : tuple of (str, sympy.Matrix)
+        Output names and their expressions in the arguments' symbols.
+    description : str
+        One line: what the outputs are, with units.
+    """
+
+    what: str
+    args: tuple[str, ...]
+    extra_args: dict[str, tuple[Quantity, ...]]
+    outputs: tuple[tuple[str, sp.Matrix], ...]
+    description: str
+
+
+@dataclass(frozen=True)
 class ModelSpec:
     """A model ready for emission.
 
@@ -49,6 +75,8 @@ class ModelSpec:
         in M or f (checked); they are set to zero in the energy outputs.
     options : dict
         Derivation options that change the artefacts (hashed into the manifest).
+    extra : tuple of ExtraFunction
+        Further functions of the same symbols (e.g. kinematics for the aerodynamics).
     """
 
     name: str
@@ -60,6 +88,7 @@ class ModelSpec:
     time: Quantity
     params: tuple[Quantity, ...]
     options: dict = field(default_factory=dict)
+    extra: tuple[ExtraFunction, ...] = ()
 
     @property
     def default(self) -> LagrangianSystem:

@@ -11,6 +11,7 @@ roller dampers", J. Sound Vib. 333 (2014) 5283–5298. SI units throughout; angl
 ...                                 rollersim.simulate(blade, None, load))
 """
 
+from rollersim import optimize, turbine
 from rollersim.analysis import fourier_amplitude, reduction_ratio, response_stats
 from rollersim.artefacts import StaleArtefactError, load_model
 from rollersim.loads import LoadRecord, read_load, synthetic_load, write_load
@@ -28,6 +29,7 @@ __all__ = [
     "fourier_amplitude",
     "load_model",
     "nrel5mw",
+    "optimize",
     "paper",
     "preset",
     "read_load",
@@ -35,5 +37,6 @@ __all__ = [
     "response_stats",
     "simulate",
     "synthetic_load",
+    "turbine",
     "write_load",
 ]

@@ -182,45 +182,49 @@ def _verified(lib: Path) -> bool:
 
 
 def compile_library(fn: ca.Function) -> Path | None:
-    """Compile `fn` into a shared library in the cache (once per content hash); None if impossible.
+    """Compile `fn` (CasADi's C of it) into a shared library in the cache; None if impossible (`compile_source`)."""
+    cg = ca.CodeGenerator(f"{fn.name()}.c")
+    cg.add(fn)
+    return compile_source(fn.name(), cg.dump(), CFLAGS)
 
-    A cached library is verified against the sha256 recorded beside it when it was built, and rebuilt
-    when it does not match (truncated, overwritten): loading a damaged library can crash the process.
-    No usable compiler, a failing build or an unwritable cache give one warning per process and None, so
-    that callers fall back to the VM.
+
+def compile_source(name: str, text: str, flags: tuple[str, ...], libs: tuple[str, ...] = ("-lm",)) -> Path | None:
+    """Compile C `text` into a shared library in the cache (once per content hash); None if impossible.
+
+    The library is keyed by the sha256 of the source, the compiler command, the flags and CasADi's version.
+    A cached library is verified against the sha256 recorded beside it when it was built, and rebuilt when
+    it does not match (truncated, overwritten): loading a damaged library can crash the process. No usable
+    compiler, a failing build or an unwritable cache give one warning per process and None, so that
+    callers fall back to the VM.
     """
     cc, why = _compiler()
     if cc is None:
         _Fallback.warn(why)
         return None
-    key = hashlib.sha256("\0".join([fn.serialize(), *cc, *CFLAGS, ca.__version__]).encode()).hexdigest()
-    target = cache_dir() / key[:2] / f"{fn.name()}-{key[:16]}.so"
+    key = hashlib.sha256("\0".join([text, *cc, *flags, *libs, ca.__version__]).encode()).hexdigest()
+    target = cache_dir() / key[:2] / f"{name}-{key[:16]}.so"
     if target.exists() and _verified(target):
         return target
     try:
-        return _build(fn, cc, target)
+        return _build(name, text, cc, (*flags, *libs), target)
     except OSError as exc:
         _Fallback.warn(f"the compile cache {cache_dir()} is not usable ({exc.strerror or exc})")
         return None
 
 
-def _build(fn: ca.Function, cc: list[str], target: Path) -> Path | None:
+def _build(name: str, text: str, cc: list[str], flags: tuple[str, ...], target: Path) -> Path | None:
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
-        src = Path(tmp) / f"{fn.name()}.c"
-        cg = ca.CodeGenerator(src.name)
-        cg.add(fn)
-        cg.generate(tmp + os.sep)
+        src = Path(tmp) / f"{name}.c"
+        src.write_text(text, encoding="utf-8")
         lib = Path(tmp) / "lib.so"
         try:
-            proc = subprocess.run(
-                [*cc, *CFLAGS, str(src), "-o", str(lib), "-lm"], capture_output=True, text=True, check=False
-            )
+            proc = subprocess.run([*cc, str(src), "-o", str(lib), *flags], capture_output=True, text=True, check=False)
         except OSError as exc:
             _Fallback.warn(f"the C compiler {cc[0]} cannot run ({exc.strerror or exc})")
             return None
         if proc.returncode != 0 or not lib.is_file():
-            _Fallback.warn(f"compiling {fn.name()} with {cc[0]} failed:\n{proc.stderr[-2000:]}")
+            _Fallback.warn(f"compiling {name} with {cc[0]} failed:\n{proc.stderr[-2000:]}")
             return None
         side = Path(tmp) / "lib.so.sha256"
         side.write_text(manifest.file_sha256(lib) + "\n", encoding="ascii")
@@ -229,6 +233,11 @@ def _build(fn: ca.Function, cc: list[str], target: Path) -> Path | None:
         os.replace(side, _sidecar(target))
         os.replace(lib, target)
     return target
+
+
+def warn_fallback(reason: str) -> None:
+    """Warn (once per process) that compiled code is unavailable and CasADi's VM runs instead."""
+    _Fallback.warn(reason)
 
 
 def load_library(path: Path, name: str) -> CFunction | None:

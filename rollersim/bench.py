@@ -31,7 +31,8 @@ def _fig11_case(t_end: float, dt: float) -> tuple[params.BladeModal, params.Roll
     return blade, damper, synthetic_load(t_end, dt, omega0=blade.omega0, Omega=blade.Omega, seed=0)
 
 
-def _best(fn, repeat: int) -> float:
+def best_of(fn, repeat: int) -> float:
+    """The shortest wall time (s) of `repeat` calls of `fn`: the least disturbed by other jobs."""
     best = float("inf")
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -68,7 +69,7 @@ def sim2dof(t_end: float = 600.0, dt: float = 0.01, repeat: int = 5, out=print) 
         ref = simulate(blade, damper, load, **kw)
         if ref.backend != kw["backend"]:
             out(f"warning: {kw['backend']} path unavailable, ran {ref.backend}")
-        res[key] = _best(lambda kw=kw: simulate(blade, damper, load, **kw), repeat)
+        res[key] = best_of(lambda kw=kw: simulate(blade, damper, load, **kw), repeat)
 
     spec = next(s for s in blade_roller.models() if s.name == "blade_roller")
     rhs = xdot(spec, "smooth")
@@ -133,8 +134,8 @@ def export_c(n_steps: int = 60000, repeat: int = 5, out: Callable[[str], None] =
     blade_roller on the paper's blade (Table 1) with the Fig. 11 roller (m/m0 = 0.02, ωd/ω0 = 0.952,
     μ = 0.031), a seeded synthetic load of `n_steps` steps at dt = 0.01 s. Both sides take the best of
     `repeat` runs over the whole record: the C inside C (clock_gettime around `{model}_simulate`, built
-    with `export_c.CFLAGS`, i.e. -O2), Python around `run_rk4(..., backend="compiled")` (CasADi C at -O3, after a
-    warm-up that compiles or loads the cache).
+    with `export_c.CFLAGS`, i.e. -O2), Python around `run_rk4(..., backend="compiled")` (the one-lane kernel of
+    `rollersim.optimize.kernel` at -O3, after a warm-up that compiles or loads the cache).
 
     Returns
     -------
@@ -152,7 +153,7 @@ def export_c(n_steps: int = 60000, repeat: int = 5, out: Callable[[str], None] =
     x0 = np.zeros(len(model.state_names))
 
     X_py, used = run_rk4(model, "", x0, f0, 0.0, dt, p, backend="compiled")
-    seconds = {f"Python runtime, {used}": _best(lambda: run_rk4(model, "", x0, f0, 0.0, dt, p), repeat)}
+    seconds = {f"Python runtime, {used}": best_of(lambda: run_rk4(model, "", x0, f0, 0.0, dt, p), repeat)}
     trajectories = {}
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)

@@ -1,14 +1,18 @@
 """``rollersim``: simulate, derive, export C, benchmark.
 
 ``rollersim simulate`` with no options runs the paper's Fig. 11 case (Zhang et al. 2014, Section 4.2:
-m/m0 = 0.02, ωd/ω0 = 0.952, μ = 0.031, x0 = 45 m) on the built-in synthetic load.
+m/m0 = 0.02, ωd/ω0 = 0.952, μ = 0.031, x0 = 45 m) on turbine loads: blade 1's edgewise modal load of the
+13-DOF turbine in turbulence at V0 = 15 m/s, I = 0.1, seed 1 (`rollersim.wind.loads`, generated once and
+cached). ``--load synthetic`` gives the seeded synthetic stand-in, ``--load FILE`` a load file.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
+import threading
 import traceback
 import warnings
 from pathlib import Path
@@ -32,13 +36,21 @@ def _progress(what: str):
     return report
 
 
-#: Defaults of the synthetic load's options, which a load file makes meaningless (refused then).
+#: Defaults of the generated loads' options (turbine loads, synthetic), which a load file makes meaningless.
 _SYNTHETIC_DEFAULTS = {"t_end": 600.0, "dt": 0.01, "seed": 0}
+#: The turbine loads' defaults (the paper's Fig. 11 case, `rollersim.wind.loads`); --V0 and --I are theirs alone.
+_TURBINE_DEFAULTS = {"t_end": 600.0, "dt": 0.01, "seed": 1, "V0": 15.0, "I": 0.1}
+#: The name of the generated turbine loads, the default of --load.
+TURBINE_LOAD = "turbine"
 
 
 #: Sections of `rollersim validate`: name → "module:function", the function taking (out_dir, quick) and
 #: returning its Markdown, having written its plots into out_dir.
-_VALIDATION_SECTIONS = {"wind": "rollersim.wind.validation:section"}
+_VALIDATION_SECTIONS = {
+    "turbine": "rollersim.turbine.validate:section",
+    "wind": "rollersim.wind.validation:section",
+    "loads": "rollersim.wind.loads_validation:section",
+}
 
 
 def _check_options(args: argparse.Namespace) -> None:
@@ -47,16 +59,63 @@ def _check_options(args: argparse.Namespace) -> None:
 
     if args.eps is not None and args.friction != "smooth":
         raise InputError("--eps applies only to --friction smooth (sign friction has no smoothing rate)")
-    if args.load != "synthetic":
-        given = [f"--{k.replace('_', '-')}" for k in _SYNTHETIC_DEFAULTS if getattr(args, k) is not None]
-        if given:
+    check_load_options(args)
+
+
+def check_load_options(args: argparse.Namespace) -> None:
+    """Refuse load options that do not apply to `args.load` and fill in the defaults of the generated ones.
+
+    --V0, --I apply to turbine loads (the default), --seed, --t-end, --dt to both generated loads (turbine
+    and synthetic); a load file sets its own time step and length.
+    """
+    from rollersim.validation import InputError  # noqa: PLC0415
+
+    def given(keys) -> list[str]:
+        return [f"--{k.replace('_', '-')}" for k in keys if getattr(args, k, None) is not None]
+
+    def verb(names: list[str]) -> str:
+        return f"{', '.join(names)} appl{'y' if len(names) > 1 else 'ies'}"
+
+    if args.load is None:
+        args.load = TURBINE_LOAD
+    if args.load not in (TURBINE_LOAD, "synthetic"):
+        names = given(_TURBINE_DEFAULTS)
+        if names:
             raise InputError(
-                f"{', '.join(given)} appl{'y' if len(given) > 1 else 'ies'} only to --load synthetic; "
+                f"{verb(names)} only to generated loads (--load turbine, the default, or --load synthetic); "
                 f"the load file {args.load} sets its own time step and length"
             )
-    for k, v in _SYNTHETIC_DEFAULTS.items():
-        if getattr(args, k) is None:
+        return
+    defaults = _TURBINE_DEFAULTS if args.load == TURBINE_LOAD else _SYNTHETIC_DEFAULTS
+    if args.load == "synthetic":
+        names = given(("V0", "I"))
+        if names:
+            raise InputError(f"{verb(names)} only to turbine loads (--load turbine, the default), not --load synthetic")
+    for k, v in defaults.items():
+        if getattr(args, k, None) is None:
             setattr(args, k, v)
+
+
+def turbine_load_spec(args: argparse.Namespace):
+    """The `rollersim.wind.loads.LoadSpec` of the turbine-load options (after `check_load_options`)."""
+    from rollersim.wind.loads import LoadSpec  # noqa: PLC0415
+
+    return LoadSpec(V0=args.V0, I=args.I, seed=args.seed, t=args.t_end, dt=args.dt)
+
+
+def add_load_options(p: argparse.ArgumentParser) -> None:
+    """The load source options shared by simulate and optimize (`check_load_options` applies them)."""
+    p.add_argument(
+        "--load",
+        default=None,
+        help="'turbine' (default: the 13-DOF turbine in turbulence, generated and cached), 'synthetic', "
+        "or a CSV (t,f0) / NetCDF load file",
+    )
+    p.add_argument("--V0", type=float, help="mean wind speed of the turbine loads (m/s; default 15)")
+    p.add_argument("--I", type=float, help="turbulence intensity of the turbine loads (-; default 0.1)")
+    p.add_argument("--t-end", type=float, help="duration of a generated load (s; default 600)")
+    p.add_argument("--dt", type=float, help="time step of a generated load (s; default 0.01)")
+    p.add_argument("--seed", type=int, help="seed of a generated load (default 1 turbine, 0 synthetic)")
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -67,6 +126,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from rollersim.validation import check_memory, check_range  # noqa: PLC0415
 
     _check_options(args)
+    spec = turbine_load_spec(args) if args.load == TURBINE_LOAD else None  # checked before any work
     blade = params.preset(args.preset, x0=args.x0, x0_origin=args.x0_origin)
     damper = params.RollerDamper.from_tuning(
         blade, args.mass_ratio, args.freq_ratio, args.mu, layout=args.layout, r=args.r
@@ -84,9 +144,13 @@ def _simulate(args: argparse.Namespace) -> int:
                 "shorten --t-end or raise --dt",
             )
             load = synthetic_load(args.t_end, args.dt, omega0=blade.omega0, Omega=blade.Omega, seed=args.seed)
+        elif spec is not None:
+            from rollersim.wind.loads import turbine_load  # noqa: PLC0415
+
+            load = turbine_load(spec, progress=_progress("turbine loads"))
         else:
             load = read_load(args.load)
-        dt = args.dt if args.load == "synthetic" else None
+        dt = args.dt if args.load in ("synthetic", TURBINE_LOAD) else None
         # NetCDF: t, f0 and the states of both runs (10 float64 a sample); CSV text holds ~2.5x as many bytes.
         out.require(8 * 10 * load.f0.size * (3.5 if args.csv else 1))
         runs = [
@@ -143,10 +207,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--x0-origin", choices=("hub", "root"), default="hub", help="origin of x0")
     s.add_argument("--layout", choices=("ball", "cylinder"), default="ball", help="roller layout")
     s.add_argument("--r", type=float, default=None, help="roller radius (m); ball default: steel ball of mass m")
-    s.add_argument("--load", default="synthetic", help="'synthetic' or a CSV (t,f0) / NetCDF load file")
-    s.add_argument("--t-end", type=float, help="duration of the synthetic load (s; default 600)")
-    s.add_argument("--dt", type=float, help="time step of the synthetic load (s; default 0.01)")
-    s.add_argument("--seed", type=int, help="seed of the synthetic load (default 0)")
+    add_load_options(s)
     s.add_argument("--friction", choices=("sign", "smooth"), default="sign", help="sign(theta_dot) or tanh")
     s.add_argument("--eps", type=float, default=None, help="tanh smoothing rate (rad/s; with --friction smooth)")
     s.add_argument("--backend", choices=("compiled", "vm"), default="compiled")
@@ -159,12 +220,31 @@ def _parser() -> argparse.ArgumentParser:
     e = sub.add_parser("export-c", help="standalone C99 package of a model", add_help=False)
     e.set_defaults(run=None)
     b = sub.add_parser("bench", help="benchmarks, figures and ratios measured side by side in one run")
-    b.add_argument("which", choices=("sim2dof", "export-c", "read-load", "loads"))
+    b.add_argument("which", choices=("sim2dof", "export-c", "read-load", "loads", "optimize", "turbine"))
     b.add_argument("--t-end", type=float, default=600.0, help="simulated time of sim2dof (s)")
     b.add_argument("--repeat", type=int, default=5, help="repetitions; the best is reported")
     b.add_argument("--n-rows", type=int, default=10_000_000, help="rows of the read-load benchmark's file")
     b.add_argument("--quick", action="store_true", help="reduced sizes (as in CI)")
     b.set_defaults(run=_bench)
+
+    from rollersim.optimize import cli as optimize_cli  # noqa: PLC0415  (standard library only at import)
+
+    optimize_cli.register(sub)
+    ld = sub.add_parser("loads", help="the 13-DOF turbine in turbulence: edgewise modal loads f0_1..3 to NetCDF")
+    ld.add_argument("--V0", type=float, default=15.0, help="mean hub-height wind speed (m/s)")
+    ld.add_argument("--I", type=float, default=0.1, help="turbulence intensity sigma_u/V0 (-)")
+    ld.add_argument("--seed", type=int, default=1, help="turbulence seed")
+    ld.add_argument("--t", type=float, default=600.0, help="length of the record (s), after the start-up")
+    ld.add_argument("--dt", type=float, default=0.01, help="RK4 time step and sample interval (s)")
+    ld.add_argument("--t-settle", type=float, default=None, help="start-up simulated and discarded (s; default 30)")
+    ld.add_argument("--L", type=float, default=None, help="turbulence integral length scale (m; default 147)")
+    ld.add_argument("--covariance", choices=("exponential", "von_karman"), default="exponential")
+    ld.add_argument("--backend", choices=("compiled", "vm"), default="compiled")
+    ld.add_argument("--out", default="loads.nc", help="NetCDF file to write")
+    ld.set_defaults(run=_loads)
+    from rollersim.turbine.cli import register as register_turbine  # noqa: PLC0415  (argparse only at import)
+
+    register_turbine(sub)
 
     v = sub.add_parser("validate", help="validation report (Markdown and plots) against models and references")
     v.add_argument("sections", nargs="*", help=f"of {', '.join(_VALIDATION_SECTIONS)} (default: all)")
@@ -172,6 +252,31 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--quick", action="store_true", help="reduced record lengths (as in CI)")
     v.set_defaults(run=_validate)
     return ap
+
+
+def _loads(args: argparse.Namespace) -> int:
+    from rollersim.wind.loads import LoadSpec, write_loads  # noqa: PLC0415
+
+    spec = LoadSpec(
+        V0=args.V0,
+        I=args.I,
+        seed=args.seed,
+        t=args.t,
+        dt=args.dt,
+        t_settle=args.t_settle,
+        L=args.L,
+        covariance=args.covariance,
+    )
+    write_loads(spec, args.out, progress=_progress("turbine"), backend=args.backend)
+    import xarray as xr  # noqa: PLC0415
+
+    with xr.open_dataset(args.out, engine="scipy", decode_times=False) as ds:
+        print(f"{ds.attrs['label']}: {ds.attrs['wind']}, region {ds.attrs['region']}  [{ds.attrs['backend']}]")
+        for name in ("RotSpeed", "BldPitch1", "qe1", "f0_1", "f0_2", "f0_3"):
+            v = ds[name].values
+            print(f"  {name:>9} [{ds[name].attrs['units']}]: mean {v.mean():.5g}, std {v.std():.4g}, max {v.max():.5g}")
+        print(f"wrote {args.out} ({ds.sizes['t']} samples, t = {float(ds.t[0]):g} … {float(ds.t[-1]):g} s)")
+    return 0
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -183,10 +288,18 @@ def _bench(args: argparse.Namespace) -> int:
         bench.export_c(repeat=args.repeat)
     elif args.which == "read-load":
         bench.read_load(n_rows=args.n_rows)
+    elif args.which == "turbine":
+        from rollersim.turbine.bench import turbine  # noqa: PLC0415
+
+        turbine(quick=args.quick)
+    elif args.which == "optimize":
+        from rollersim.optimize import bench as optimize_bench  # noqa: PLC0415
+
+        optimize_bench.optimize(quick=args.quick)
     else:
         from rollersim.wind import bench as wind_bench  # noqa: PLC0415
 
-        wind_bench.field(quick=args.quick)
+        wind_bench.loads(quick=args.quick)
     return 0
 
 
@@ -213,12 +326,25 @@ def _validate(args: argparse.Namespace) -> int:
     return 0
 
 
-class _Terminated(BaseException):
-    """SIGTERM, raised in the main thread so that every `with` block cleans up as for Ctrl-C."""
+#: Where an exception raised by a signal handler travels safely: rollersim's and derive's own code.
+_OWN_CODE = (str(Path(__file__).resolve().parent), str(Path(__file__).resolve().parents[1] / "derive"))
+#: The interrupting signal received, if any (SIGINT or SIGTERM).
+_SIGNAL = {"received": None}
+#: Delay before a signal that landed in library code is delivered again (s).
+_REDELIVER_S = 0.02
 
 
-def _on_sigterm(signum, frame) -> None:
-    raise _Terminated
+def _on_signal(signum, frame) -> None:
+    """SIGINT and SIGTERM: raise KeyboardInterrupt in the main thread, so that every `with` block cleans up.
+
+    Python runs the handler between two bytecodes of whatever runs; inside a library's wrapper code an
+    exception is not always safe (CasADi's SWIG wrappers turn it into a SystemError or lose it, so a run went
+    on to the end). There the signal is delivered again shortly, until it lands in rollersim's own code.
+    """
+    _SIGNAL["received"] = signum
+    if frame is not None and frame.f_code.co_filename.startswith(_OWN_CODE):
+        raise KeyboardInterrupt
+    threading.Timer(_REDELIVER_S, os.kill, (os.getpid(), signum)).start()
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -251,18 +377,20 @@ def main(argv: list[str] | None = None) -> int:
     argv = [a for a in argv if a != "--debug"]
     from rollersim.validation import UserError  # noqa: PLC0415
 
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    # A signal the caller ignores (SIGINT in a shell's background job) stays ignored.
+    watched = [sig for sig in (signal.SIGINT, signal.SIGTERM) if signal.getsignal(sig) is not signal.SIG_IGN]
+    previous = {sig: signal.signal(sig, _on_signal) for sig in watched}
     shown = warnings.showwarning
     if not debug:
         warnings.showwarning = _show_warning
     try:
         return _dispatch(argv)
     except KeyboardInterrupt:
+        if _SIGNAL["received"] == signal.SIGTERM:
+            print("rollersim: interrupted (SIGTERM)", file=sys.stderr)
+            return 143
         print("rollersim: interrupted", file=sys.stderr)
         return 130
-    except _Terminated:
-        print("rollersim: interrupted (SIGTERM)", file=sys.stderr)
-        return 143
     except UserError as exc:
         print(f"rollersim: error: {exc}", file=sys.stderr)
         return 2
@@ -281,7 +409,8 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     finally:
         warnings.showwarning = shown
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 if __name__ == "__main__":

@@ -2,21 +2,22 @@
 
 An export holds, for any model of ``generated/`` (everything is read from its manifest):
 
-* ``{model}_model.c/.h``: the CasADi Functions ``{model}_coeffs`` and ``{model}_xdot_coeffs`` generated
-  afresh as C in the *embedded flavour* (``casadi_int`` as ``int``, ``casadi_real`` as ``double`` or
-  ``float``). The host flavour in ``generated/`` is what the Python runtime compiles and loads; a float
-  build does not load in a stock CasADi, so the two are never mixed.
+* ``{model}_model.c/.h``: ``{model}_coeffs``, ``{model}_harmonics`` and ``{model}_rk4_step``, emitted
+  by `rollersim.optimize.emit` from the SX instructions of ``{model}_coeffs``, ``{model}_harmonics`` and
+  the RK4 step of ``{model}_xdot_harmonic`` (`rollersim.optimize.kernel.step_functions`): the code the
+  runtime's compiled kernel runs, here as plain C99 in ``double`` or truly single-precision ``float``
+  (float literals, ``sinf``/``cosf``; the build has ``-Wdouble-promotion``).
 * ``{model}.h/.c``: the project's API: a parameter struct with the manifest's names and units, the range
   checks of `rollersim.params.PARAMETER_RULES` returning a status that names the field, and a fixed-step
-  RK4 stepper and simulate loop that replicate `rollersim.integrate` operation by operation.
+  RK4 stepper and simulate loop that carry the harmonics by rotation as `rollersim.integrate` does.
 * ``main.c`` (``{model}_sim PARAMS.csv LOAD.csv > TRAJ.csv``), a Makefile, a CMakeLists.txt, a README.
 * ``export.json``: what the export was made from (the model manifest's hashes, precision, CasADi
   version, the exporter's own hash) and the sha256 of every file, for `check_export`.
 
-``{model}_coeffs`` runs once at init and ``{model}_xdot_coeffs`` at each RK4 stage, rather than
-``{model}_xdot``: these are the functions the Python runtime's compiled path integrates, so the exported
-C performs the same arithmetic (agreement to rounding) and skips the parameter-only subexpressions at
-every stage (104 instead of 203 operations per stage for blade_roller).
+``{model}_coeffs`` and ``{model}_harmonics`` run once at init and ``{model}_rk4_step`` at each step: the
+step the Python runtime's compiled path integrates, so the exported double C agrees with it to
+rounding, skips the parameter-only subexpressions at every stage, and calls no sin/cos for the
+harmonics of the rotor angle (rotated exactly from stage to stage, evaluated afresh every `CHUNK` steps).
 
 An export is written into a temporary folder beside its target and renamed into place: a reader sees
 the old export or the new one, never a mixture.
@@ -31,7 +32,6 @@ import math
 import os
 import re
 import sys
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -40,14 +40,16 @@ import numpy as np
 
 from rollersim import manifest
 from rollersim.artefacts import Model, StaleArtefactError, generated_dir, load_model, verify
+from rollersim.integrate import CHUNK
+from rollersim.optimize.emit import EmitError, emit_function
 from rollersim.outputs import OutputSet, read_record
 from rollersim.params import PARAMETER_RULES
 from rollersim.validation import InputError, UserError
 
 TEMPLATES = Path(__file__).with_name("c_templates")
-#: The build flags of the issue, used by the exported Makefile, the tests and the benchmark. No
-#: -Wno-*: the one warning CasADi's code trips is silenced inside that file (see `_CASADI_PREAMBLE`).
-CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2")
+#: The build flags of the issue, used by the exported Makefile, the tests and the benchmark. No -Wno-*.
+#: -Wdouble-promotion: the float flavour must not compute in double anywhere (an FPU without double).
+CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wdouble-promotion", "-O2")
 EXPORT_MANIFEST = "export.json"
 SCHEMA = 1
 PRECISIONS = ("double", "float")
@@ -55,18 +57,6 @@ PRECISIONS = ("double", "float")
 _DIGITS = {"double": 17, "float": 9}
 #: The range of the time step, as everywhere on the Python side (`rollersim.loads`, `rollersim.simulate`).
 DT_RULE = (0.0, math.inf, True, False)
-
-_CASADI_PREAMBLE = """\
-/* {model}_model.c: CasADi {version} code of {functions}, embedded flavour
- * (casadi_real {real}, casadi_int int), exported by `rollersim export-c`; do not edit.
- *
- * CasADi's entry points share one calling convention, f(arg, res, iw, w, mem), whether or not a
- * function uses iw, w and mem: -Wextra's unused-parameter warning is silenced for this file only.
- */
-#if defined(__GNUC__)
-#pragma GCC diagnostic ignored "-Wunused-parameter"
-#endif
-"""
 
 _C_KEYWORDS = frozenset({
     "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum",
@@ -78,7 +68,6 @@ _C_KEYWORDS = frozenset({
 _RESERVED = frozenset({"dt", "state", "time", "load", "coeffs"})
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _PLACEHOLDER = re.compile(r"@([a-z_]+)@")
-_ALLOCATION = re.compile(r"\b(malloc|calloc|realloc|free)\s*\(")
 
 
 class ExportError(UserError, RuntimeError):
@@ -116,8 +105,10 @@ def _comment(s: str) -> str:
     return s.replace("*/", "* /")
 
 
-def _c_literal(v: float) -> str:
-    return repr(float(v))  # shortest round-trip form, always with '.' or an exponent: a double literal
+def _c_literal(v: float, precision: str = "double") -> str:
+    """A C literal of the export's precision (``0.0f`` in float: no comparison is promoted to double)."""
+    text = repr(float(v))  # shortest round-trip form, always with '.' or an exponent
+    return text + "f" if precision == "float" else text
 
 
 def _check_names(model: Model) -> None:
@@ -167,7 +158,9 @@ def _range_text(rule: tuple | None) -> str:
     return f"{left}{_bound_text(lo)}, {_bound_text(hi)}{right}"
 
 
-def _c_check(expr: str, rule: tuple | None, status: str, bound_expr: Callable[[str], str]) -> str:
+def _c_check(
+    expr: str, rule: tuple | None, status: str, bound_expr: Callable[[str], str], precision: str = "double"
+) -> str:
     """One range check as in `rollersim.validation.check_range`: non-finite first, then the bounds.
 
     Infinite bounds are left out: a finite value passes them under both open and closed comparisons.
@@ -176,10 +169,10 @@ def _c_check(expr: str, rule: tuple | None, status: str, bound_expr: Callable[[s
     if rule is not None:
         lo, hi, lo_open, hi_open = rule
         if lo != -math.inf:
-            b = bound_expr(lo) if isinstance(lo, str) else _c_literal(lo)
+            b = bound_expr(lo) if isinstance(lo, str) else _c_literal(lo, precision)
             tests.append(f"{expr} {'<=' if lo_open else '<'} {b}")
         if hi != math.inf:
-            b = bound_expr(hi) if isinstance(hi, str) else _c_literal(hi)
+            b = bound_expr(hi) if isinstance(hi, str) else _c_literal(hi, precision)
             tests.append(f"{expr} {'>=' if hi_open else '>'} {b}")
     return f"    if ({' || '.join(tests)}) return {status};"
 
@@ -188,46 +181,70 @@ def _unit(unit: str) -> str:
     return "" if unit in ("", "-") else f" {unit}"
 
 
-def _functions(model: Model, variant: str) -> tuple[ca.Function, ca.Function]:
-    """``{model}_coeffs(p) -> c`` and ``{model}_xdot_coeffs(x, u, t, p, c) -> xdot``, sizes checked."""
-    coeffs, xdot = model.function("coeffs", variant), model.function("xdot_coeffs", variant)
+def _functions(model: Model, variant: str) -> tuple[ca.Function, ca.Function, ca.Function]:
+    """``step``, ``coeffs``, ``harmonics``: the SX Functions of the runtime's kernel, sizes checked."""
+    from rollersim.optimize.kernel import step_functions  # noqa: PLC0415  (imports integrate, casadi graphs)
+
+    step, coeffs, harmonics = step_functions(model, variant)
     nx, nu, npar = len(model.state_names), len(model.manifest["inputs"]), len(model.param_names)
-    nc = coeffs.size1_out(0)
-    want = [(nx, 1), (nu, 1), (1, 1), (npar, 1), (nc, 1)]
-    got = [xdot.size_in(i) for i in range(xdot.n_in())]
-    if got != want or xdot.size_out(0) != (nx, 1) or coeffs.size_in(0) != (npar, 1):
-        raise ExportError(f"{xdot.name()} takes {got}, expected (x, u, t, p, c) of sizes {want}")
-    return coeffs, xdot
+    nc, nh = coeffs.size1_out(0), harmonics.size1_out(0)
+    want = [(nx, 1), (nu, 1), (nu, 1), (1, 1), (1, 1), (npar, 1), (nc, 1), (2 * nh, 1), (4 * nh, 1)]
+    got = [step.size_in(i) for i in range(step.n_in())]
+    if got != want or step.size_out(0) != (nx, 1) or coeffs.size_in(0) != (npar, 1):
+        raise ExportError(f"{step.name()} takes {got}, expected (x, f_a, f_b, t, dt, p, c, h, rot) of sizes {want}")
+    return step, coeffs, harmonics
 
 
-def _casadi_sources(model: Model, coeffs: ca.Function, xdot: ca.Function, real: str) -> dict[str, str]:
-    """``{model}_model.c/.h``: CasADi code generation in the embedded flavour."""
-    stem = f"{model.name}_model"
-    with tempfile.TemporaryDirectory() as tmp:
-        cg = ca.CodeGenerator(f"{stem}.c", {"casadi_real": real, "casadi_int": "int", "with_header": True})
-        cg.add(coeffs)
-        cg.add(xdot)
-        cg.generate(tmp + os.sep)
-        c_text = (Path(tmp) / f"{stem}.c").read_text(encoding="utf-8")
-        h_text = (Path(tmp) / f"{stem}.h").read_text(encoding="utf-8")
-    # CasADi's code allocates nothing when the caller passes work arrays (the default, no "with_mem");
-    # the export promises no heap, so a CasADi that changed this must not pass silently.
-    if _ALLOCATION.search(c_text):
-        raise ExportError(f"CasADi {ca.__version__} generated heap allocation in {stem}.c")
-    preamble = _CASADI_PREAMBLE.format(
-        model=model.name, version=ca.__version__, real=real, functions=f"{coeffs.name()} and {xdot.name()}"
-    )
-    return {f"{stem}.c": preamble + c_text, f"{stem}.h": h_text}
+def _model_sources(
+    model: Model, fns: tuple[ca.Function, ca.Function, ca.Function], precision: str, variant: str
+) -> dict[str, str]:
+    """``{model}_model.c/.h``: the kernel's functions emitted as plain C99 in the export's precision."""
+    step, coeffs, harmonics = fns
+    name, upper = model.name, model.name.upper()
+    ctype = f"{name}_real"
+    try:
+        code = "\n".join(
+            emit_function(fn, f"{name}_{what}", real=precision, ctype=ctype, lanes="1", static=False, **kw)
+            for fn, what, kw in (
+                (coeffs, "coeffs", {}),
+                (harmonics, "harmonics", {}),
+                (step, "rk4_step", {"uniform": frozenset({1, 2, 3, 4})}),
+            )
+        )
+    except EmitError as exc:
+        raise ExportError(f"{name}: {exc}") from None
+    suffix = "f" if precision == "float" else ""
+    values = {
+        "model": name,
+        "upper": upper,
+        "real": precision,
+        "variant_label": variant or "base",
+        "casadi_version": ca.__version__,
+        "functions": ", ".join(f.name() for f in (coeffs, harmonics, model.function("xdot_harmonic", variant))),
+        "nx": str(step.size1_out(0)),
+        "nu": str(step.size1_in(1)),
+        "np": str(step.size1_in(5)),
+        "nc": str(coeffs.size1_out(0)),
+        "nh": str(harmonics.size1_out(0)),
+        "sin": f"sin{suffix}",
+        "cos": f"cos{suffix}",
+    }
+    return {
+        f"{name}_model.c": render_template("kernel_model.c.in", values | {"code": code}),
+        f"{name}_model.h": render_template("kernel_model.h.in", values),
+    }
 
 
 def _package(model: Model, precision: str, variant: str) -> dict[str, str]:
     """Every file of an export but export.json, by name."""
     _check_names(model)
     rules = _rules(model)
-    coeffs, xdot = _functions(model, variant)
+    fns = _functions(model, variant)
+    coeffs, harmonics = fns[1], fns[2]
     name, upper, m = model.name, model.name.upper(), model.manifest
     states, inputs, params = m["states"], m["inputs"], m["parameters"]
     pnames = model.param_names
+    m_xdot = model.function("xdot_harmonic", variant).name()
 
     status = [("OK", "", "no error")]
     for q in params:
@@ -241,7 +258,6 @@ def _package(model: Model, precision: str, variant: str) -> dict[str, str]:
         ("BAD_LOAD", "load", f"every load sample ({', '.join(q['name'] for q in inputs)}) must be finite"),
         ("BAD_COEFFS", "p", f"the parameters give non-finite coefficients {coeffs.name()}(p)"),
         ("DIVERGED", "x", "the state became non-finite: the simulation diverged; reduce dt"),
-        ("MODEL_FAILED", "", "a generated model function returned an error"),
     ]
     enum_lines = []
     for i, (suffix, field, message) in enumerate(status[1:], start=1):
@@ -268,14 +284,16 @@ def _package(model: Model, precision: str, variant: str) -> dict[str, str]:
             rules[q["name"]],
             f"{upper}_BAD_{q['name'].upper()}",
             lambda b: "*".join(f"params->{n}" for n in b.split("*")),
+            precision,
         )
         for q in params
     ]
-    param_check.append(_c_check("dt", DT_RULE, f"{upper}_BAD_DT", str))
+    param_check.append(_c_check("dt", DT_RULE, f"{upper}_BAD_DT", str, precision))
     time_q = m["time"]
     deriv = m["derivation"]
     files_doc = {
-        f"{name}_model.c, {name}_model.h": f"CasADi-generated {coeffs.name()} and {xdot.name()}",
+        f"{name}_model.c, {name}_model.h": f"{name}_coeffs, {name}_harmonics and {name}_rk4_step, emitted from "
+        f"the CasADi Functions {coeffs.name()}, {harmonics.name()} and {m_xdot}",
         f"{name}.h, {name}.c": "the API: parameters, range checks, RK4 step, simulate",
         "main.c": f"the command-line simulator {name}_sim (CSV in, CSV out)",
         "Makefile, CMakeLists.txt": "builds",
@@ -294,8 +312,8 @@ def _package(model: Model, precision: str, variant: str) -> dict[str, str]:
         "nu": str(len(inputs)),
         "np": str(len(params)),
         "nc": str(coeffs.size1_out(0)),
-        "coeffs_fn": coeffs.name(),
-        "xdot_fn": xdot.name(),
+        "chunk": str(CHUNK),
+        "functions": f"{coeffs.name()}, {harmonics.name()}, {m_xdot}",
         "state_list": listing(states),
         "input_list": listing(inputs),
         "param_list": ", ".join(pnames),
@@ -323,7 +341,7 @@ def _package(model: Model, precision: str, variant: str) -> dict[str, str]:
         "variant_label": variant or "base",
         "file_list": "\n".join(f"* `{k}`: {v}" for k, v in files_doc.items()),
     }
-    files = _casadi_sources(model, coeffs, xdot, precision)
+    files = _model_sources(model, fns, precision, variant)
     files |= {
         f"{name}.h": render_template("api.h.in", values),
         f"{name}.c": render_template("api.c.in", values),
@@ -410,7 +428,7 @@ def _write_export(m: Model, directory: Path, precision: str, variant: str, outse
         "model": model,
         "precision": precision,
         "variant": variant,
-        "functions": [m.function("coeffs", variant).name(), m.function("xdot_coeffs", variant).name()],
+        "functions": [m.function(what, variant).name() for what in ("coeffs", "harmonics", "xdot_harmonic")],
         "source": {
             "manifest_sha256": manifest.file_sha256(directory / f"{model}.json"),
             "derivation_sha256": m.manifest["derivation"]["sha256"],

@@ -1,10 +1,11 @@
-"""Fixed-step RK4 (the paper's method, Section 4) over a whole load record inside CasADi.
+"""Fixed-step RK4 (the paper's method, Section 4) over a whole load record, compiled or in CasADi's VM.
 
-One Python→CasADi call costs ~25 µs whatever the work, so the time loop runs inside one compiled
-Function: an RK4 step built from the generated ``{model}_xdot`` and repeated by `Function.mapaccum`
-over a chunk of `CHUNK` steps. A record is run chunk by chunk (a 600-s run at dt = 0.01 is 30 calls),
-the last chunk padded with zero load and its surplus steps dropped; one compiled library thus serves
-every record length.
+One Python→CasADi call costs ~25 µs whatever the work, so the time loop runs inside compiled code. The
+RK4 step is built here in SX from the generated ``{model}_xdot_harmonic`` (`rk4_step`). The compiled
+path runs it in `rollersim.optimize.kernel` with one lane: the same generated C as the batched sweeps
+and the exported C package, called once per chunk of `CHUNK` steps (a 600-s run at dt = 0.01 is 30
+calls). The VM path repeats the step by `Function.mapaccum` over a chunk (`rk4_chunk`), the last chunk
+padded with zero load and its surplus steps dropped.
 
 The load is sampled at the step instants t_k = t0 + k dt; RK4's mid-step load is the mean of f_k and
 f_{k+1} (linear interpolation between samples).
@@ -18,7 +19,7 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from rollersim.artefacts import CFunction, Model, compile_library, load_library
+from rollersim.artefacts import Model
 from rollersim.validation import UserError
 
 CHUNK = 2048
@@ -116,17 +117,19 @@ def rk4_chunk(xdot: ca.Function, coeffs: ca.Function, harmonics: ca.Function, n_
 
 
 @functools.cache
-def _chunk_function(model: Model, variant: str, backend: str) -> tuple[ca.Function | CFunction, str]:
+def _chunk_function(model: Model, variant: str, backend: str):
+    """The compiled one-lane kernel, or the VM's chunk Function when compiled code is unavailable."""
+    if backend == "compiled":
+        from rollersim.optimize.kernel import compiled  # noqa: PLC0415  (the kernel builds on this module)
+
+        kern = compiled(model, variant, 1)
+        if kern is not None:
+            return kern, "compiled"
     fn = rk4_chunk(
         model.function("xdot_harmonic", variant),
         model.function("coeffs", variant),
         model.function("harmonics", variant),
     )
-    if backend == "compiled":
-        lib = compile_library(fn)
-        cfn = load_library(lib, fn.name()) if lib is not None else None
-        if cfn is not None:
-            return cfn, "compiled"
     return fn, "vm"
 
 
@@ -171,16 +174,18 @@ def run_rk4(
     Xt = np.empty((n_chunks * CHUNK + 1, nx))
     Xt[0] = x0
     p = np.ascontiguousarray(p, dtype=float)
-    dt_arr = np.array([dt])
+    if used == "compiled":
+        # One lane: the kernel's struct-of-arrays buffers are the plain row-major (steps × states) ones.
+        x = np.array(x0, dtype=float).reshape(nx, 1)
+        P = p.reshape(-1, 1)
+        stats = fn.initial_stats(x)
+        lane_bad = np.full(1, -1, dtype=np.int64)
     for c in range(n_chunks):
         k = c * CHUNK
         tc = np.array([t0 + k * dt])
         if used == "compiled":
-            row = Xt.strides[0]
-            fn(
-                [Xt.ctypes.data + k * row, Fp.ctypes.data + k * Fp.strides[0], tc, dt_arr, p],
-                [Xt.ctypes.data + (k + 1) * row],
-            )
+            m = min(CHUNK, n - k)
+            fn.call(k, Fp[k : k + m + 1], t0, dt, P, x, stats, lane_bad, Xt[k : k + m + 1])
         else:
             Xt[k + 1 : k + 1 + CHUNK] = np.asarray(fn(Xt[k], Fp[k : k + CHUNK + 1].T, tc, dt, p)).T
         last = min(k + CHUNK, n)

@@ -10,7 +10,8 @@ A manifest ``generated/{model}.json`` records
 * ``artefacts``: the sha256 of every generated file of the model;
 * ``versions``: SymPy, CasADi and Python that generated it (``.casadi`` files are tied to CasADi's version);
 * the names, units and order of states, inputs, time and parameters, and every function's signature and
-  operation count;
+  operation count; optionally ``extra_arguments``, the names, units and order of further function arguments
+  (the blade station ``s`` of ``turbine13_station``);
 * ``manifest_sha256``: the seal, a sha256 over all of the above (the canonical JSON without the seal).
   The runtime trusts names, order, units and options from the manifest, and nothing in the binary
   artefacts holds them: the seal makes an edit of the manifest itself (two names swapped, a unit

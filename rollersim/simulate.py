@@ -137,39 +137,51 @@ def eigenvalues(model: Model, p: np.ndarray, variant: str = "") -> np.ndarray:
     return np.linalg.eigvals(A)
 
 
-
 def check_time_step(
     model: Model, p: np.ndarray, dt: float, variant: str = "", *, allow_coarse_dt: bool = False
 ) -> None:
     """Refuse a dt beyond RK4's stability bound, and beyond its accuracy bound unless `allow_coarse_dt`.
 
-    Both bounds use the eigenvalues λ of the model linearised at rest: stability |λ|max dt < 2√2 for every
-    mode, accuracy |λ| dt ≤ `RK4_ACCURACY` for the oscillatory ones (a real λ, such as the stiff decay
-    that tanh(θ̇/ε) friction adds, is a transient that RK4 need only keep stable).
+    The bounds of `check_rk4_step`, on the eigenvalues of the model linearised at rest.
     """
+    why = " (dominated by tanh(θ̇/ε): a larger eps relaxes it)" if variant == "smooth" else ""
     lam = eigenvalues(model, p, variant)
+    check_rk4_step(lam, dt, "the model linearised at rest", why=why, allow_coarse_dt=allow_coarse_dt)
+
+
+def check_rk4_step(lam: np.ndarray, dt: float, what: str, *, why: str = "", allow_coarse_dt: bool = False) -> float:
+    """Check dt against RK4's bounds on the eigenvalues `lam` (1/s) of a linearised model; return the largest dt.
+
+    Stability |λ|max dt < 2√2 for every mode, accuracy |λ| dt ≤ `RK4_ACCURACY` for the oscillatory ones (a
+    real λ, such as the stiff decay that tanh(θ̇/ε) friction adds, is a transient that RK4 need only keep
+    stable). `what` names the linearised model in the messages, `why` explains its fastest mode.
+
+    Returns
+    -------
+    float
+        The largest accurate dt (s); inf when no mode oscillates.
+    """
     omega_max = float(np.max(np.abs(lam)))
     if not dt < RK4_STABILITY / omega_max:
-        why = " (dominated by tanh(θ̇/ε): a larger eps relaxes it)" if variant == "smooth" else ""
         raise InputError(
             f"dt = {dt:g} s is outside the allowed range (0, {RK4_STABILITY / omega_max:.4g}) s: "
-            f"RK4 is unstable for dt·|λ| ≥ 2√2 and the model linearised at rest has "
-            f"|λ|max = {omega_max:.4g} rad/s{why}"
+            f"RK4 is unstable for dt·|λ| ≥ 2√2 and {what} has |λ|max = {omega_max:.4g} rad/s{why}"
         )
     oscillatory = np.abs(lam.imag) > 1e-9 * omega_max
     if not np.any(oscillatory):
-        return
+        return math.inf
     omega_osc = float(np.max(np.abs(lam[oscillatory])))
     dt_max = RK4_ACCURACY / omega_osc
     if dt > dt_max:
         msg = (
             f"dt = {dt:g} s is too coarse for an accurate result: the largest allowed is {dt_max:.4g} s "
             f"(RK4 keeps its numerical damping below 1e-4 and its frequency error below 3e-4 only for "
-            f"|λ|·dt ≤ {RK4_ACCURACY}, and the fastest mode has |λ| = {omega_osc:.4g} rad/s)"
+            f"|λ|·dt ≤ {RK4_ACCURACY}, and the fastest mode of {what} has |λ| = {omega_osc:.4g} rad/s)"
         )
         if not allow_coarse_dt:
             raise InputError(msg)
-        warnings.warn(msg + "; accepted because allow_coarse_dt=True", RuntimeWarning, stacklevel=3)
+        warnings.warn(msg + "; accepted because allow_coarse_dt=True", RuntimeWarning, stacklevel=4)
+    return dt_max
 
 
 def _check_plausible(blade: BladeModal, damper: RollerDamper | None, record: LoadRecord) -> None:

@@ -1,9 +1,12 @@
-"""The wind part of ``rollersim bench loads``: field generation and sampling rates, and peak memory."""
+"""``rollersim bench loads``: field generation and sampling rates, peak memory, and the wall time of the loads run."""
 
 from __future__ import annotations
 
+import resource
+import tempfile
 import time
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 
@@ -103,5 +106,45 @@ def field(out=print, quick: bool = False) -> dict:
         f"one hour on {grid.ny} x {grid.nz}: streaming needs about {res['estimate_1h_bytes'] / 2**20:.0f} MiB "
         f"(independent of the duration), the whole record in memory would be "
         f"{res['estimate_1h_in_memory_bytes'] / 2**30:.1f} GiB"
+    )
+    return res
+
+
+def loads(out=print, quick: bool = False) -> dict:
+    """`field`, then the wall time of ``rollersim loads`` (`rollersim.wind.loads.write_loads`) with its rates.
+
+    The run is V0 = 15 m/s, I = 0.1, seed 1, 600 s (quick: 60 s) after the 30-s start-up, at dt = 0.01 s,
+    written to a temporary NetCDF file, run twice: the first includes building the CasADi loop and, on an
+    empty cache, its compile; the second, timed, is the run alone (library cached). The real-time factor is
+    the simulated time (start-up included) over that wall time. Peak memory: numpy/Python allocations
+    traced during the first run (tracemalloc, untimed), and the process's maximum resident set size.
+
+    Returns the figures as a dict (s, -, bytes), including `field`'s.
+    """
+    from rollersim.wind.loads import LoadSpec, write_loads  # noqa: PLC0415
+
+    res = field(out, quick=quick)
+    spec = LoadSpec(V0=15.0, I=0.1, seed=1, t=60.0 if quick else 600.0)
+    simulated = spec.t_settle + spec.t
+    with tempfile.TemporaryDirectory() as tmp:
+        # Memory traced on the first call (tracemalloc slows allocation-heavy Python, so it is not timed).
+        tracemalloc.start()
+        t0 = time.perf_counter()
+        write_loads(spec, Path(tmp) / "first.nc")
+        res["loads_first_s"] = time.perf_counter() - t0
+        res["loads_peak_traced_bytes"] = float(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+        t0 = time.perf_counter()
+        write_loads(spec, Path(tmp) / "loads.nc")
+        res["loads_s"] = time.perf_counter() - t0
+        res["loads_file_bytes"] = float((Path(tmp) / "loads.nc").stat().st_size)
+    res["loads_realtime_factor"] = simulated / res["loads_s"]
+    res["max_rss_bytes"] = 1024.0 * resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    out(
+        f"rollersim loads --t {spec.t:g} ({simulated:g} s simulated with the start-up, dt = {spec.dt:g} s, "
+        f"29 x 29 grid): first call {res['loads_first_s']:.1f} s (build + compile if uncached, traced), then "
+        f"{res['loads_s']:.1f} s = {res['loads_realtime_factor']:.1f}x real time; peak traced "
+        f"{res['loads_peak_traced_bytes'] / 2**20:.0f} MiB, max RSS {res['max_rss_bytes'] / 2**20:.0f} MiB, "
+        f"file {res['loads_file_bytes'] / 2**20:.0f} MiB"
     )
     return res

@@ -88,13 +88,19 @@ def test_copy_cli_is_current(tmp_repo):
     assert str(tmp_repo / "generated") in proc.stdout  # the copy's own derive/ and generated/ were used
 
 
-@pytest.mark.parametrize("source", ["derive/blade_roller.py", "derive/lagrange.py", "derive/emit.py", "derive/spec.py"])
+MODEL_SOURCES = {"derive/blade_roller.py": ("blade_roller", "blade"), "derive/turbine.py": ("turbine13", "turbine16")}
+
+
+@pytest.mark.parametrize(
+    "source", ["derive/blade_roller.py", "derive/turbine.py", "derive/lagrange.py", "derive/emit.py", "derive/spec.py"]
+)
 def test_edited_source_is_stale(tmp_repo, source):
     path = tmp_repo / source
     path.write_text(path.read_text() + "\n# an edit\n")
     issues = derive_main.check(tmp_repo / "generated", root=tmp_repo)
-    # Every model is derived through the engine, and both models come from derive/blade_roller.py.
-    assert issues == [f"{name}: stale, {source} changed since generation" for name in derive_main.MODEL_NAMES]
+    # Every model is derived through the engine; a model module makes only its own models stale.
+    stale = MODEL_SOURCES.get(source, derive_main.MODEL_NAMES)
+    assert issues == [f"{name}: stale, {source} changed since generation" for name in stale]
 
 
 def test_edited_source_makes_cli_exit_one(tmp_repo):
@@ -196,7 +202,7 @@ def test_model_names_match_model_modules():
     for name in names:
         assert (GENERATED / f"{name}.json").exists()
     # and nothing generated that no model claims
-    assert {p.stem for p in GENERATED.glob("*.json")} == set(names)
+    assert {p.stem for p in GENERATED.glob("*.json") if not p.name.startswith(".")} == set(names)
 
 
 # ---------------------------------------------------------------- runtime refusal

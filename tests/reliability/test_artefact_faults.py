@@ -149,7 +149,7 @@ def test_unwritable_cache_falls_back_to_the_vm_with_one_warning(tmp_path, monkey
     assert "compile cache" in str(caught[0].message)
 
 
-def test_simulation_falls_back_and_agrees_bit_for_bit(cache, monkeypatch):
+def test_simulation_falls_back_to_the_vm_and_agrees(cache, monkeypatch):
     blade = rollersim.paper()
     damper = rollersim.RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031)
     load = rollersim.synthetic_load(20, 0.01, omega0=blade.omega0, Omega=blade.Omega, seed=1)
@@ -160,4 +160,6 @@ def test_simulation_falls_back_and_agrees_bit_for_bit(cache, monkeypatch):
         vm = rollersim.simulate(blade, damper, load)
     integrate._chunk_function.cache_clear()
     assert (compiled.backend, vm.backend) == ("compiled", "vm")
-    np.testing.assert_array_equal(vm.q, compiled.q)  # -ffp-contract=off: the C and the VM round alike
+    # The compiled kernel takes sin/cos from glibc's vector library (so that a batched lane equals a single
+    # run bit for bit), the VM from libm: they differ by a few ulp per step, 2.5e-13 of q over this record.
+    np.testing.assert_allclose(vm.q, compiled.q, rtol=0, atol=1e-12 * np.max(np.abs(compiled.q)))

@@ -17,14 +17,22 @@ BAD = [
     (["simulate", "--mu", "nan"], "damper.mu must be finite"),
     (["simulate", "--x0", "100"], "blade.x0"),
     (["simulate", "--preset", "nope"], "preset = 'nope'"),
-    (["simulate", "--dt", "0.3"], "dt = 0.3 s is too coarse"),
+    (["simulate", "--load", "synthetic", "--dt", "0.3"], "dt = 0.3 s is too coarse"),
+    (["simulate", "--load", "synthetic", "--dt", "0"], "--dt = 0 s is outside the allowed range"),
     (["simulate", "--dt", "0"], "--dt = 0 s is outside the allowed range"),
+    (["simulate", "--V0", "-1"], "--V0 = -1 m/s is outside the allowed range (0, inf) m/s"),
+    (["simulate", "--I", "2"], "--I = 2 is outside the allowed range [0, 1]"),
+    (["simulate", "--load", "synthetic", "--V0", "12"], "--V0 applies only to turbine loads"),
     (["simulate", "--load", "/no/such/load.csv"], "/no/such/load.csv"),
     (["simulate", "--eps", "0.1"], "--eps applies only to --friction smooth"),
-    (["simulate", "--load", "f.csv", "--t-end", "10"], "--t-end applies only to --load synthetic"),
-    (["simulate", "--load", "f.csv", "--seed", "2", "--dt", "0.1"], "--dt, --seed apply only to --load synthetic"),
-    (["simulate", "--dt", "1e-12", "--t-end", "1e-10"], "too fine for the synthetic load's band-pass filter"),
-    (["simulate", "--dt", "1e-6", "--t-end", "1e7"], "needs about"),
+    (["simulate", "--load", "f.csv", "--t-end", "10"], "--t-end applies only to generated loads"),
+    (["simulate", "--load", "f.csv", "--seed", "2", "--dt", "0.1"], "--dt, --seed apply only to generated loads"),
+    (["simulate", "--load", "f.csv", "--V0", "12", "--I", "0.2"], "--V0, --I apply only to generated loads"),
+    (
+        ["simulate", "--load", "synthetic", "--dt", "1e-12", "--t-end", "1e-10"],
+        "too fine for the synthetic load's band-pass filter",
+    ),
+    (["simulate", "--load", "synthetic", "--dt", "1e-6", "--t-end", "1e7"], "needs about"),
     (["export-c", "--model", "nope"], "nope"),
     (["validate", "nope"], "validate: unknown section(s) nope"),
 ]
@@ -80,7 +88,18 @@ def test_ctrl_c_exits_130_with_one_word(capsys, monkeypatch):
 
 def test_warnings_are_one_line_each(capsys, tmp_path):
     rc, err = _run(
-        capsys, "simulate", "--preset", "nrel5mw", "--x0", "3", "--t-end", "10", "--out", str(tmp_path / "o")
+        capsys,
+        "simulate",
+        "--preset",
+        "nrel5mw",
+        "--x0",
+        "3",
+        "--load",
+        "synthetic",
+        "--t-end",
+        "10",
+        "--out",
+        str(tmp_path / "o"),
     )
     assert rc == 0, err
     warning_lines = [ln for ln in err.splitlines() if ln.startswith("rollersim: warning:")]

@@ -227,7 +227,7 @@ def test_full_disk_while_writing_leaves_nothing_and_keeps_the_old_set(small_tmpf
 
 def test_cli_on_a_full_disk_exits_2_in_one_line(small_tmpfs):
     proc = subprocess.run(
-        [sys.executable, "-m", "rollersim.cli", "simulate", "--t-end", "60", "--out", str(small_tmpfs / "o")],
+        _simulate_cmd("--t-end", "60", "--out", str(small_tmpfs / "o")),
         capture_output=True,
         text=True,
         check=False,
@@ -250,7 +250,8 @@ def test_read_only_folder_refused_before_the_work(tmp_path):
 
 
 def _simulate_cmd(*args: str) -> list[str]:
-    return [sys.executable, "-m", "rollersim.cli", "simulate", *args]
+    # The synthetic load: these tests are about the transaction, not the load (seconds, not a turbine run).
+    return [sys.executable, "-m", "rollersim.cli", "simulate", "--load", "synthetic", *args]
 
 
 def test_concurrent_runs_on_one_target_never_mix_their_files(tmp_path):
@@ -294,6 +295,15 @@ def _wait_for(proc: subprocess.Popen, text: str, timeout: float = 60) -> None:
     raise AssertionError(f"{text!r} never appeared: {seen}")
 
 
+@pytest.fixture
+def sigint_not_ignored():
+    """A shell's background job runs with SIGINT ignored, and its children inherit that: undo it here."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+@pytest.mark.usefixtures("sigint_not_ignored")
 @pytest.mark.parametrize(("sig", "rc"), [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGKILL, -9)])
 def test_signal_mid_run_leaves_the_old_set(tmp_path, sig, rc):
     out = tmp_path / "o"

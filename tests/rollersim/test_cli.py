@@ -44,12 +44,12 @@ def _open(path: Path) -> xr.Dataset:
 
 @pytest.fixture(scope="module")
 def default_run(tmp_path_factory):
-    """One 60-s run of the default (Fig. 11) case with --csv, shared by the checks below."""
+    """One 60-s run of the Fig. 11 case on the synthetic load with --csv, shared by the checks below."""
     out = tmp_path_factory.mktemp("default")
     # capsys is function-scoped: capture by hand for a module-scoped run.
     stdout, stderr = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        rc = main(["simulate", "--t-end", "60", "--out", str(out), "--csv"])
+        rc = main(["simulate", "--load", "synthetic", "--t-end", "60", "--out", str(out), "--csv"])
     return {"rc": rc, "out": out, "stdout": stdout.getvalue(), "stderr": stderr.getvalue()}
 
 
@@ -133,7 +133,7 @@ def test_progress_on_stderr_for_a_long_run(default_run):
 
 
 def test_short_run_prints_no_progress_and_no_csv_by_default(tmp_path, capsys):
-    cap = _run(capsys, "--t-end", "10", "--out", str(tmp_path / "o"))  # 1000 steps: one chunk
+    cap = _run(capsys, "--load", "synthetic", "--t-end", "10", "--out", str(tmp_path / "o"))  # one chunk
     assert cap.err == ""
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [
         ".rollersim-output.json",
@@ -160,7 +160,7 @@ def test_load_file(tmp_path, capsys):
 
 
 def test_preset_nrel5mw(tmp_path, capsys):
-    cap = _run(capsys, "--preset", "nrel5mw", "--t-end", "10", "--out", str(tmp_path / "o"))
+    cap = _run(capsys, "--preset", "nrel5mw", "--load", "synthetic", "--t-end", "10", "--out", str(tmp_path / "o"))
     assert "blade nrel5mw: omega0 = 7.015" in cap.out, cap.out
     ds = _open(tmp_path / "o" / "controlled.nc")
     m0, k0, Omega = (float(ds.attrs[f"p_{k}"]) for k in ("m0", "k0", "Omega"))

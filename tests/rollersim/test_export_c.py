@@ -113,8 +113,7 @@ def test_embedded_flavour_is_not_the_host_flavour(case):
     d, f = case["tmp"] / "double", case["tmp"] / "float"
     for folder, real in ((d, "double"), (f, "float")):
         h = (folder / f"{NAME}_model.h").read_text()
-        assert "#define casadi_int int" in h
-        assert f"#define casadi_real {real}" in h
+        assert f"typedef {real} {NAME}_real;" in h
     assert "long long int" in (generated_dir() / f"{NAME}.h").read_text()  # generated/ stays host flavour
     record = json.loads((f / export_c.EXPORT_MANIFEST).read_text())
     assert record["precision"] == "float"
@@ -123,7 +122,7 @@ def test_embedded_flavour_is_not_the_host_flavour(case):
 def test_exact_flags_no_heap_and_only_libm(case, tmp_path):
     folder = case["tmp"] / "double"
     assert f"CFLAGS = {' '.join(export_c.CFLAGS)}" in (folder / "Makefile").read_text()
-    assert export_c.CFLAGS == ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2")
+    assert export_c.CFLAGS == ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wdouble-promotion", "-O2")
     objs = []
     for src in (f"{NAME}_model.c", f"{NAME}.c"):
         obj = tmp_path / (src + ".o")

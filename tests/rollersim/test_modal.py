@@ -4,10 +4,18 @@ import math
 
 import numpy as np
 import pytest
+import scipy.integrate
 import scipy.linalg
 
 from rollersim.blade_data import BladeStructure, nrel5mw_blade
-from rollersim.modal import DEFAULT_N_ELEMENTS, MAX_N_ELEMENTS, edgewise_mode
+from rollersim.modal import (
+    DEFAULT_N_ELEMENTS,
+    MAX_N_ELEMENTS,
+    blade_mass_integrals,
+    blade_mode,
+    cross_modal_mass,
+    edgewise_mode,
+)
 from rollersim.validation import InputError
 
 RATED_OMEGA = 1.26711  # rad/s, 12.1 rpm
@@ -223,3 +231,144 @@ def test_phi_rejects_points_off_the_blade(nrel_modes):
         mode.phi(64.0)
     with pytest.raises(InputError, match=r"x3 = -1 m is outside the allowed range"):
         mode.phi_slope(np.array([10.0, -1.0]))
+
+
+# --- flap and edge modes for the turbine model (rollersim.modal.blade_mode) ------------------------------
+
+FLAP_ZETA = 0.00477465  # ElastoDyn BldFlDmp(1) of the NREL 5 MW, fraction of critical
+# ElastoDyn BldFl1Sh(2..6) of the NREL 5 MW (shared/data/nrel5mw/NRELOffshrBsline5MW_Blade.dat).
+FLAP_POLYNOMIAL = (0.0622, 1.7254, -3.2452, 4.7131, -2.2555)
+
+
+@pytest.fixture(scope="module")
+def nrel_blade_modes():
+    blade = nrel5mw_blade()
+    return {
+        (direction, omega): blade_mode(blade, omega, direction, damping_ratio=FLAP_ZETA)
+        for direction in ("flap", "edge")
+        for omega in (0.0, RATED_OMEGA)
+    }
+
+
+def test_edgewise_mode_is_the_edge_blade_mode(nrel_modes, nrel_blade_modes):
+    for omega in (0.0, RATED_OMEGA):
+        old, new = nrel_modes[omega], nrel_blade_modes[("edge", omega)]
+        assert (old.m0, old.m1, old.k0, old.eigenvalue) == (new.mass, new.rotor_moment, new.stiffness, new.eigenvalue)
+        np.testing.assert_array_equal(old.node_phi, new.node_phi)
+        assert old.rotating_freq_hz == new.rotating_freq_hz
+
+
+@pytest.mark.parametrize(("omega_bar", "published"), PUBLISHED[:4])
+def test_flap_uniform_beam_matches_published(omega_bar, published):
+    # Out-of-plane bending of a uniform beam has the same eigenproblem as in-plane (the softening being kept
+    # out of k in both), so the same table applies.
+    mode = blade_mode(uniform_beam(), omega_bar * SCALE, "flap", damping_ratio=0.01)
+    assert abs(mode.omega / SCALE - published) <= 5e-5 + 1e-6
+    assert mode.rotating_freq_hz == mode.freq_hz  # no softening out of plane
+
+
+def _polynomial(coeffs, blade, r, derivative):
+    x = (r - blade.hub_radius) / blade.flexible_length
+    terms = [c * math.perm(k, derivative) * x ** (k - derivative) for k, c in enumerate(coeffs, start=2)]
+    return sum(terms) / blade.flexible_length**derivative
+
+
+def test_modes_minimise_the_rayleigh_quotient(nrel_blade_modes):
+    # The FE mode at Ω minimises (∫EIΦ''² + Ω² ∫F̂Φ'²)/∫μΦ² (to its discretisation error, ~1e-6): ElastoDyn's
+    # polynomial shapes (BModes, with twist coupling) and the parked mode used at 12.1 rpm must give more.
+    blade = nrel5mw_blade()
+    r = np.linspace(blade.hub_radius, blade.tip_radius, 40001)
+    mu = np.interp(r, blade.r, blade.mass_density)
+    first = scipy.integrate.cumulative_trapezoid(mu * r, r, initial=0.0)
+    tail = first[-1] - first  # ∫_r^tip μ ξ dξ
+    polynomials = {"flap": FLAP_POLYNOMIAL, "edge": tuple(blade.edge_mode_coeffs)}
+    for direction, coeffs in polynomials.items():
+        ei = np.interp(r, blade.r, getattr(blade, f"{direction}_stiffness"))
+        phi, slope, curvature = (_polynomial(coeffs, blade, r, d) for d in (0, 1, 2))
+        mode = nrel_blade_modes[(direction, RATED_OMEGA)]
+        quotient = np.trapezoid(ei * curvature**2 + RATED_OMEGA**2 * tail * slope**2, r) / np.trapezoid(mu * phi**2, r)
+        # Observed 1.5 % (flap) and 0.9 % (edge) above the FE eigenvalue.
+        assert 1.001 < quotient / mode.eigenvalue < 1.03, direction
+        parked = nrel_blade_modes[(direction, 0.0)]
+        assert parked.stiffness_at(RATED_OMEGA) / parked.mass > mode.eigenvalue * (1 + 1e-7)
+
+
+def test_blade_mode_integrals_against_independent_quadrature(nrel_blade_modes):
+    blade = nrel5mw_blade()
+    r = np.linspace(blade.hub_radius, blade.tip_radius, 40001)
+    mu = np.interp(r, blade.r, blade.mass_density)
+    for (direction, omega), mode in nrel_blade_modes.items():
+        phi, w = mode.phi(r), mode.foreshortening(r)
+        # Trapezoid on 40 000 intervals: observed errors <= 3e-8 relative.
+        assert mode.first_moment == pytest.approx(np.trapezoid(mu * phi, r), rel=1e-6), direction
+        assert mode.rotor_moment == pytest.approx(np.trapezoid(mu * r * phi, r), rel=1e-6), direction
+        assert mode.mass == pytest.approx(np.trapezoid(mu * phi**2, r), rel=1e-6), direction
+        # Integration by parts: k_G = ∫ F̂ Φ'² = ∫ μ r w, and ∫ [∫_r μ] Φ'² = ∫ μ w (the interface's Gf1, Gf0).
+        assert mode.centrifugal_stiffness == pytest.approx(np.trapezoid(mu * r * w, r), rel=1e-6), direction
+        assert mode.gravity_stiffness == pytest.approx(np.trapezoid(mu * w, r), rel=1e-6), direction
+        assert mode.stiffness == mode.elastic_stiffness + omega**2 * mode.centrifugal_stiffness
+
+
+def test_foreshortening_is_the_integral_of_the_slope_squared(nrel_blade_modes):
+    mode = nrel_blade_modes[("flap", RATED_OMEGA)]
+    assert mode.foreshortening(mode.hub_radius) == 0.0
+    assert mode.foreshortening(1.0) == 0.0  # inside the hub
+    x = np.linspace(3.0, 62.0, 30)
+    step = 1e-4
+    numeric = (mode.foreshortening(x + step) - mode.foreshortening(x - step)) / (2 * step)
+    np.testing.assert_allclose(numeric, mode.phi_slope(x) ** 2, rtol=1e-7)
+    assert isinstance(mode.foreshortening(30.0), float)
+
+
+def test_nrel_flap_frequencies(nrel_blade_modes):
+    parked = nrel_blade_modes[("flap", 0.0)]
+    rated = nrel_blade_modes[("flap", RATED_OMEGA)]
+    # Published 1st flap 0.67-0.70 Hz (Jonkman 2009 Table 9-1, coupled parked turbine); 0.6770 Hz here.
+    assert 0.67 <= parked.freq_hz <= 0.70
+    # Notes §10 [CALC]: 0.734 Hz at 12.1 rpm with ElastoDyn's polynomial (an upper bound); 0.7293 Hz here.
+    assert rated.freq_hz == pytest.approx(0.734, rel=0.01)
+    assert rated.freq_hz < 0.734
+    assert rated.damping == pytest.approx(2 * FLAP_ZETA * math.sqrt(rated.stiffness * rated.mass), rel=1e-15)
+
+
+def test_cross_modal_mass(nrel_blade_modes):
+    blade = nrel5mw_blade()
+    flap, edge = nrel_blade_modes[("flap", RATED_OMEGA)], nrel_blade_modes[("edge", RATED_OMEGA)]
+    assert cross_modal_mass(blade, flap, flap) == pytest.approx(flap.mass, rel=1e-14)
+    assert cross_modal_mass(blade, flap, edge) == cross_modal_mass(blade, edge, flap)
+    coarse = blade_mode(blade, RATED_OMEGA, "edge", n_elements=16)
+    with pytest.raises(InputError, match=r"the two modes must share one finite-element mesh"):
+        cross_modal_mass(blade, flap, coarse)
+
+
+def test_blade_mass_integrals():
+    blade = nrel5mw_blade()
+    integrals = blade_mass_integrals(blade)
+    r, mu = blade.r, blade.mass_density
+    mid_r, mid_mu = (r[1:] + r[:-1]) / 2, (mu[1:] + mu[:-1]) / 2
+    # Simpson's rule is exact per station interval for the cubic μ r².
+    simpson = np.sum(np.diff(r) / 6 * (mu[:-1] * r[:-1] ** 2 + 4 * mid_mu * mid_r**2 + mu[1:] * r[1:] ** 2))
+    assert integrals.second_moment == pytest.approx(simpson, rel=1e-13)
+    assert integrals.mass == pytest.approx(np.sum(np.diff(r) * mid_mu), rel=1e-13)
+    # Notes §10 [CALC]: first moment about the root 3.614e5 kg m; shared README 17 608.8 kg.
+    assert integrals.root_first_moment == pytest.approx(3.614e5, rel=5e-4)
+    assert integrals.mass == pytest.approx(17608.8, abs=0.05)
+    assert integrals.root_second_moment == pytest.approx(
+        integrals.second_moment - 2 * 1.5 * integrals.first_moment + 2.25 * integrals.mass, rel=1e-15
+    )
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"direction": "twist"}, r"direction = 'twist'; allowed: 'flap', 'edge'"),
+        ({"direction": "flap", "damping_ratio": None}, r"damping_ratio is required for the flap mode"),
+        ({"damping_ratio": 1.0}, r"damping_ratio = 1 is outside the allowed range \[0, 1\)"),
+        ({"Omega": -2.0}, r"Omega = -2 rad/s is outside the allowed range"),
+        ({"n_elements": 0}, r"n_elements = 0 is outside the allowed range"),
+    ],
+)
+def test_blade_mode_rejects_bad_input(kwargs, message):
+    arguments = {"Omega": 0.0, "direction": "edge", "damping_ratio": 0.01, **kwargs}
+    with pytest.raises(InputError, match=message):
+        blade_mode(uniform_beam(), **arguments)

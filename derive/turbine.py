@@ -1,0 +1,664 @@
+"""The coupled NREL 5 MW turbine (Zhang et al. 2014, Section 2) as energies, with and without roller dampers.
+
+Two models come from this module:
+
+* ``turbine13``: flap and edge modes of three blades, a 5-DOF tower top, rotor azimuth and generator rotation;
+* ``turbine16``: the same with the roller of `derive.blade_roller` in each blade (the 2-DOF roller energies
+  on the moving hub and at the varying rotor speed).
+
+Only positions, energies and generalised forces are written here; `derive.lagrange` forms M q̈ = f. The
+kinematics follow ``shared/docs/turbine-13dof-notes.md`` §1–3 (called "notes" below), with these design
+decisions ([REC] items of the notes):
+
+* Frames (notes §1.2): inertial X1 downwind, X3 up. Nacelle R_N = R3(q11) R2(q10) R1(−q9) at the tower top
+  (q7, q8, h_top). Shaft S = R_N R2(tilt), tilt > 0 raising the hub. Azimuth frame A_j = S R1(ψ_j),
+  ψ_j = q12 + 2π(j−1)/3, ψ = 0 blade up. Coned blade frame C_j = A_j R2(−cone), cone > 0 tilting the
+  blade upwind. Flap along e_n = C e1, edge along e_t = C(−e2), the direction of rotation.
+* q12 and q13 are measured relative to the nacelle (notes §1.1), so the generator torque and the drivetrain
+  react on the nacelle through the Lagrangian itself. q12 is the rotor azimuth itself, not its deviation
+  from Ω0 t: the Lagrangian is then autonomous (the Jacobi integral is the energy) and the expanded
+  energies have a third fewer terms than with ψ̇ = Ω0 + q̇12. q13 is the generator (HSS) angle minus N q12,
+  i.e. −N × the drivetrain twist: it stays small, and the expanded spring energy ½ k_dt (q13/N)² has no
+  cancellation between two growing angles (½ k_dt (q12 − φ_gen/N)² expanded at q12 ≈ 760 rad after 600 s
+  would lose 9 digits of the twist energy).
+* A blade point at distance r from the apex sits at p = (Φ_f q_f, −Φ_e q_e, r − ½ w_f q_f² − ½ w_e q_e²) in
+  C, with w(r) = ∫₀ʳ Φ'² (axial foreshortening, notes §2): centrifugal stiffening Ω² ∫μ r w and the gravity
+  axial term come out of T and U at the actual rotor speed, so the Jacobi integral holds with Ω free.
+* T and U are truncated at second order in the small DOFs (blade modes, tower top; ψ, ψ̇, q13 and the roller
+  angle θ stay exact): linear structural dynamics on the exactly rotating rotor. M then depends on ψ, on the
+  roller states and, in the rows of q12 (whose rate is not small), on the deflections. The span integrals of
+  the truncated integrand are modal-integral parameters (`BLADE_INTEGRALS`), supplied at run time by the
+  modal analysis. For the rollers the terms of second order in the tower top are dropped (see `energies`).
+* The station kinematics (`station_functions`) are exact in the same position: they project the BEM loads
+  onto every DOF by virtual work.
+* The roller (eqs. 8, 11, 17–20) sits at x0 along the blade axis, track in the blade's rotor plane, as in
+  eq. (11) (no foreshortening and no flap slope of the track), displaced out of plane by Φ_f(x0) q_f.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import sympy as sp
+
+from derive.lagrange import LagrangianSystem
+from derive.spec import ExtraFunction, ModelSpec, Quantity
+
+SOURCE = "derive/turbine.py"
+
+#: Default smoothing rate of the roller friction sign (rad/s); the reasoning is that of `derive.blade_roller`.
+EPS_DEFAULT = 1e-3
+
+N_BLADES = 3
+
+t = sp.Symbol("t", real=True)
+
+# ---------------------------------------------------------------- coordinates (notes §1.1)
+QF = sp.symbols("qf1 qf2 qf3", real=True)
+QE = sp.symbols("qe1 qe2 qe3", real=True)
+QT = sp.symbols("q7 q8 q9 q10 q11", real=True)
+q12, q13 = sp.symbols("q12 q13", real=True)
+THETA = sp.symbols("theta1 theta2 theta3", real=True)
+Q13 = (*QF, *QE, *QT, q12, q13)
+Q16 = (*Q13, *THETA)
+
+
+def _rate(s: sp.Symbol) -> sp.Symbol:
+    return sp.Symbol(f"{s.name}_dot", real=True)
+
+
+RATE = {s: _rate(s) for s in Q16}
+q7, q8, q9, q10, q11 = QT
+
+#: Position of each coordinate in q, by name.
+INDEX13 = {s.name: i for i, s in enumerate(Q13)}
+INDEX16 = {s.name: i for i, s in enumerate(Q16)}
+
+# ---------------------------------------------------------------- parameters
+_P = {}
+
+
+def _par(name: str, unit: str, description: str) -> sp.Symbol:
+    sym = sp.Symbol(name, real=True)
+    _P[name] = Quantity(sym, unit, description)
+    return sym
+
+
+mb0 = _par("mb0", "kg", "blade mass, int mu dr")
+mb1 = _par("mb1", "kg m", "blade first moment about the apex, int mu r dr")
+mb2 = _par("mb2", "kg m^2", "blade second moment about the apex, int mu r^2 dr")
+Sf = _par("Sf", "kg", "int mu Phi_f dr")
+Se = _par("Se", "kg", "int mu Phi_e dr")
+Sf1 = _par("Sf1", "kg m", "int mu r Phi_f dr")
+Se1 = _par("Se1", "kg m", "int mu r Phi_e dr")
+mff = _par("mff", "kg", "flap modal mass, int mu Phi_f^2 dr")
+mee = _par("mee", "kg", "edge modal mass, int mu Phi_e^2 dr")
+mfe = _par("mfe", "kg", "int mu Phi_f Phi_e dr (enters with cone only)")
+kf = _par("kf", "N/m", "flap elastic modal stiffness int EI Phi_f''^2 dr (no centrifugal part)")
+ke = _par("ke", "N/m", "edge elastic modal stiffness int EI Phi_e''^2 dr (no centrifugal part)")
+Gf1 = _par("Gf1", "kg", "int mu r w_f dr, w_f(r) = int_0^r Phi_f'^2: centrifugal stiffening Omega^2 Gf1")
+Ge1 = _par("Ge1", "kg", "int mu r w_e dr, w_e(r) = int_0^r Phi_e'^2: centrifugal stiffening Omega^2 Ge1")
+Gf0 = _par("Gf0", "kg/m", "int mu w_f dr: gravity axial stiffness g Gf0 cos(psi)")
+Ge0 = _par("Ge0", "kg/m", "int mu w_e dr: gravity axial stiffness g Ge0 cos(psi)")
+cf = _par("cf", "N s/m", "flap modal viscous damping, 2 zeta omega m")
+ce = _par("ce", "N s/m", "edge modal viscous damping, 2 zeta omega m")
+_PLANE = {}
+for _pl, _what in (("fa", "fore-aft (q7, q10)"), ("ss", "side-side (q8, q9)")):
+    for _kind, _units, _label in (
+        ("M", ("kg", "kg m", "kg m^2"), "tower Ritz mass"),
+        ("K", ("N/m", "N", "N m/rad"), "tower-top stiffness"),
+        ("C", ("N s/m", "N s", "N m s/rad"), "tower damping"),
+    ):
+        for _ij, _u in zip(("uu", "ut", "tt"), _units, strict=True):
+            _PLANE[f"{_kind}{_pl}_{_ij}"] = _par(f"{_kind}{_pl}_{_ij}", _u, f"{_label} {_ij}, {_what}")
+Mtw_yaw = _par("Mtw_yaw", "kg m^2", "tower torsion Ritz inertia (q11)")
+Ktw_yaw = _par("Ktw_yaw", "N m/rad", "tower torsion stiffness (q11)")
+Ctw_yaw = _par("Ctw_yaw", "N m s/rad", "tower torsion damping (q11)")
+m_top = _par("m_top", "kg", "point mass at the tower top (yaw bearing), moves with q7, q8")
+m_nac = _par("m_nac", "kg", "nacelle mass")
+x_nac = _par("x_nac", "m", "nacelle CM downwind of the yaw axis (NacCMxn)")
+z_nac = _par("z_nac", "m", "nacelle CM above the tower top (NacCMzn)")
+Ixx_nac = _par("Ixx_nac", "kg m^2", "nacelle inertia about its CM, nacelle x axis")
+Iyy_nac = _par("Iyy_nac", "kg m^2", "nacelle inertia about its CM, nacelle y axis")
+Izz_nac = _par("Izz_nac", "kg m^2", "nacelle inertia about its CM, yaw axis (NacYIner - m_nac x_nac^2)")
+m_hub = _par("m_hub", "kg", "hub mass, at the rotor apex")
+J_hub = _par("J_hub", "kg m^2", "hub inertia about the shaft (HubIner; the blades are explicit)")
+J_gen = _par("J_gen", "kg m^2", "generator inertia about the HSS (GenIner)")
+N_gear = _par("N_gear", "-", "gearbox ratio, HSS/LSS speed")
+k_dt = _par("k_dt", "N m/rad", "drivetrain torsional spring on q12 - q13/N_gear, LSS (DTTorSpr)")
+c_dt = _par("c_dt", "N m s/rad", "drivetrain torsional damper, LSS (DTTorDmp)")
+overhang = _par("overhang", "m", "yaw axis to rotor apex along the shaft, positive upwind (-OverHang)")
+z_sh = _par("z_sh", "m", "shaft/yaw-axis intersection above the tower top (Twr2Shft)")
+tilt = _par("tilt", "rad", "shaft tilt, positive raising the hub (-ShftTilt)")
+cone = _par("cone", "rad", "precone, positive tilting the blades upwind (-PreCone)")
+h_top = _par("h_top", "m", "tower-top height above the ground (positions and gravity reference only)")
+g = _par("g", "m/s^2", "acceleration of gravity")
+# The roller, with the names of derive.blade_roller; identical in the three blades.
+me = _par("me", "kg", "equivalent pendulum mass of the roller (eq. 8)")
+m = _par("m", "kg", "physical roller mass")
+Re = _par("Re", "m", "equivalent pendulum length R - r (eq. 8)")
+a = _par("a", "-", "edge mode shape at the damper, Phi_e(x0)")
+b = _par("b", "1/m", "edge mode slope at the damper, Phi_e'(x0)")
+af = _par("af", "-", "flap mode shape at the damper, Phi_f(x0)")
+x0 = _par("x0", "m", "damper distance from the rotor apex along the blade axis")
+mu = _par("mu", "-", "rolling-friction coefficient")
+eps = _par("eps", "rad/s", "smoothing rate of tanh(theta_dot/eps); used by *_smooth functions only")
+
+PARAMS13 = (
+    *(mb0, mb1, mb2, Sf, Se, Sf1, Se1, mff, mee, mfe, kf, ke, Gf1, Ge1, Gf0, Ge0, cf, ce),
+    *_PLANE.values(),
+    *(Mtw_yaw, Ktw_yaw, Ctw_yaw, m_top, m_nac, x_nac, z_nac, Ixx_nac, Iyy_nac, Izz_nac),
+    *(m_hub, J_hub, J_gen, N_gear, k_dt, c_dt, overhang, z_sh, tilt, cone, h_top, g),
+)
+ROLLER_PARAMS = (me, m, Re, a, b, af, x0, mu, eps)
+PARAMS16 = (*PARAMS13, *ROLLER_PARAMS)
+
+# ---------------------------------------------------------------- span integrals
+# Symbols standing for the functions of the span coordinate inside ∫ μ(r) (…) dr.
+_r, _Pf, _Pe, _Wf, _We = sp.symbols("_r _Phi_f _Phi_e _w_f _w_e", real=True)
+_SPAN = (_r, _Pf, _Pe, _Wf, _We)
+
+#: ∫ μ · monomial dr → its modal-integral parameter.
+BLADE_INTEGRALS = {
+    sp.S.One: mb0,
+    _r: mb1,
+    _r**2: mb2,
+    _Pf: Sf,
+    _Pe: Se,
+    _r * _Pf: Sf1,
+    _r * _Pe: Se1,
+    _Pf**2: mff,
+    _Pe**2: mee,
+    _Pf * _Pe: mfe,
+    _r * _Wf: Gf1,
+    _r * _We: Ge1,
+    _Wf: Gf0,
+    _We: Ge0,
+}
+
+# ---------------------------------------------------------------- algebra
+#: Bookkeeping factor of the small DOFs: every small coordinate and rate carries one power.
+_EPS = sp.Symbol("_order", positive=True)
+ORDER = 2
+_TOWER = (*QT, *(RATE[s] for s in QT))
+# Placeholders of the sines and cosines: azimuths ψ_j, roller angles β_j = b q_e,j + θ_j, tilt, cone.
+_SP = sp.symbols("_s_psi1:4", real=True)
+_CP = sp.symbols("_c_psi1:4", real=True)
+_SB = sp.symbols("_s_beta1:4", real=True)
+_CB = sp.symbols("_c_beta1:4", real=True)
+_ST, _CT, _SC, _CC = sp.symbols("_s_tilt _c_tilt _s_cone _c_cone", real=True)
+_CIRCLES = (*zip(_SP, _CP, strict=True), *zip(_SB, _CB, strict=True), (_ST, _CT), (_SC, _CC))
+
+#: Azimuths ψ_j of the blades (notes §1.2): q12 is blade 1's.
+PSI = tuple(q12 + 2 * sp.pi * j / N_BLADES for j in range(N_BLADES))
+
+
+class _Exact:
+    """Exact trigonometry in SymPy expressions (station kinematics)."""
+
+    def __init__(self):
+        self.zero, self.one, self.half = sp.S.Zero, sp.S.One, sp.S.Half
+
+    def sym(self, s):
+        return s
+
+    def small(self, s):
+        return s
+
+    def trunc(self, e):
+        return e
+
+    def cos_sin_small(self, x):
+        return sp.cos(x), sp.sin(x)
+
+    def tilt(self):
+        return sp.cos(tilt), sp.sin(tilt)
+
+    def cone(self):
+        return sp.cos(cone), sp.sin(cone)
+
+
+class _Series:
+    """Polynomials in a SymPy ring (energies), truncated at second order after every product.
+
+    Every sine and cosine is a placeholder symbol and the small DOFs carry the bookkeeping factor. Ring
+    arithmetic is ~10× faster than `sympy.expand` on these sums (energies of both models in ~3 s).
+    """
+
+    def __init__(self):
+        symbols = [_EPS, *Q16, *(RATE[s] for s in Q16), *_SPAN, *PARAMS16, *BLADE_INTEGRALS.values()]
+        symbols += [s for pair in _CIRCLES for s in pair]
+        unique = list(dict.fromkeys(symbols))
+        self.ring, *gens = sp.ring(unique, sp.QQ)
+        self.gen = dict(zip(unique, gens, strict=True))
+        self.pos = {s: i for i, s in enumerate(unique)}
+        self.zero, self.one, self.half = self.ring.zero, self.ring.one, self.ring(sp.S.Half)
+
+    def sym(self, s):
+        return self.gen[s]
+
+    def small(self, s):
+        return self.gen[_EPS] * self.gen[s]
+
+    def _filter(self, e, keep):
+        return self.ring.from_dict({m: c for m, c in e.items() if keep(m)})
+
+    def trunc(self, e):
+        i = self.pos[_EPS]
+        return self._filter(e, lambda m: m[i] <= ORDER)
+
+    def cos_sin_small(self, x):
+        return self.one - x * x * self.half, x  # second-order series
+
+    def tilt(self):
+        return self.gen[_CT], self.gen[_ST]
+
+    def cone(self):
+        return self.gen[_CC], self.gen[_SC]
+
+    def first_order_in_tower(self, e):
+        """Drop the terms of second order in the tower-top DOFs (used for the rollers, see `energies`)."""
+        idx = [self.pos[s] for s in _TOWER]
+        return self._filter(e, lambda m: sum(m[i] for i in idx) < 2)
+
+    def on_circle(self, e):
+        """Reduce modulo s² + c² = 1 for every placeholder pair (canonical: s of degree ≤ 1)."""
+        for s, c in _CIRCLES:
+            i, cg = self.pos[s], self.gen[c]
+            out = self.zero
+            for mono, coef in e.items():
+                k = mono[i]
+                if k < 2:
+                    out += self.ring({mono: coef})
+                else:
+                    reduced = list(mono)
+                    reduced[i] = k % 2
+                    out += self.ring({tuple(reduced): coef}) * (self.one - cg * cg) ** (k // 2)
+            e = out
+        return e
+
+    def span_integral(self, e):
+        """∫ μ (e) dr over the blade, term by term, by the modal-integral parameters `BLADE_INTEGRALS`."""
+        idx = [self.pos[s] for s in _SPAN]
+        out = self.zero
+        for mono, coef in e.items():
+            key = sp.Mul(*(s ** mono[i] for s, i in zip(_SPAN, idx, strict=True)))
+            if key not in BLADE_INTEGRALS:
+                raise ValueError(f"no modal-integral parameter for ∫ μ {key} dr")
+            rest = list(mono)
+            for i in idx:
+                rest[i] = 0
+            out += self.ring({tuple(rest): coef}) * self.gen[BLADE_INTEGRALS[key]]
+        return out
+
+    def to_expr(self, e) -> sp.Expr:
+        """Back to SymPy, with the bookkeeping removed and the sines and cosines put back."""
+        expr = e.as_expr().subs(_EPS, 1)
+        sub = {_ST: sp.sin(tilt), _CT: sp.cos(tilt), _SC: sp.sin(cone), _CC: sp.cos(cone)}
+        for j in range(N_BLADES):
+            beta = b * QE[j] + THETA[j]
+            sub |= {_SP[j]: sp.sin(PSI[j]), _CP[j]: sp.cos(PSI[j]), _SB[j]: sp.sin(beta), _CB[j]: sp.cos(beta)}
+        return expr.xreplace(sub)
+
+
+def _rot1(c, s, z, o):
+    return [[o, z, z], [z, c, -s], [z, s, c]]
+
+
+def _rot2(c, s, z, o):
+    return [[c, z, s], [z, o, z], [-s, z, c]]
+
+
+def _rot3(c, s, z, o):
+    return [[c, -s, z], [s, c, z], [z, z, o]]
+
+
+def _mm(A, B):
+    return [[sum((A[i][k] * B[k][j] for k in range(1, 3)), A[i][0] * B[0][j]) for j in range(3)] for i in range(3)]
+
+
+def _mv(A, v):
+    return [sum((A[i][k] * v[k] for k in range(1, 3)), A[i][0] * v[0]) for i in range(3)]
+
+
+def _tr(A):
+    return [[A[j][i] for j in range(3)] for i in range(3)]
+
+
+def _cross(u, v):
+    return [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+
+
+def _add(*vs):
+    return [sum(c[1:], c[0]) for c in zip(*vs, strict=True)]
+
+
+class _Kinematics:
+    """Positions and velocities of the turbine's points, as 3-lists in the algebra `alg` (`_Exact`, `_Series`)."""
+
+    def __init__(self, alg):
+        self.alg = A = alg
+        z, o = A.zero, A.one
+        tr = A.trunc
+        # Tower-top rotation R_N = R3(q11) R2(q10) R1(−q9) (notes §1.2).
+        angles = (-A.small(q9), A.small(q10), A.small(q11))
+        rates = (-A.small(RATE[q9]), A.small(RATE[q10]), A.small(RATE[q11]))
+        cs = [A.cos_sin_small(x) for x in angles]
+        R1, R2, R3 = _rot1(*cs[0], z, o), _rot2(*cs[1], z, o), _rot3(*cs[2], z, o)
+        self.R_N = [[tr(x) for x in row] for row in _mm(_mm(R3, R2), R1)]
+        # Body angular velocity of the nacelle, in nacelle axes.
+        w3 = _mv(_tr(R1), _mv(_tr(R2), [z, z, rates[2]]))
+        w2 = _mv(_tr(R1), [z, rates[1], z])
+        self.omega_N = [tr(x) for x in _add(w3, w2, [rates[0], z, z])]
+        self.ct, self.st = A.tilt()
+        self.cc, self.sc = A.cone()
+        self.R_tilt = _rot2(self.ct, self.st, z, o)
+        self.b1 = [self.ct, z, -self.st]  # shaft axis in N, downwind
+        self.rho_H = [-A.sym(overhang) * self.ct, z, A.sym(z_sh) + A.sym(overhang) * self.st]
+        self.r_T = [A.small(q7), A.small(q8), A.sym(h_top)]
+        self.v_T = [tr(x) for x in _mv(_tr(self.R_N), [A.small(RATE[q7]), A.small(RATE[q8]), z])]
+        self.psi_dot = A.sym(RATE[q12])
+
+    def fixed_point_velocity(self, rho):
+        """Velocity, in nacelle axes, of a point fixed in the nacelle at rho: R_Nᵀ ṙ_T + ω_N × rho (m/s)."""
+        return [self.alg.trunc(x) for x in _add(self.v_T, _cross(self.omega_N, rho))]
+
+    def height(self, rho):
+        """Height above the ground of the point at rho in nacelle axes (m)."""
+        return self.alg.trunc(self.r_T[2] + _mv(self.R_N, rho)[2])
+
+    def azimuth_frame(self, cpsi, spsi):
+        """R_CN = R2(tilt) R1(ψ) R2(−cone): coned blade axes in nacelle axes."""
+        z, o = self.alg.zero, self.alg.one
+        return _mm(_mm(self.R_tilt, _rot1(cpsi, spsi, z, o)), _rot2(self.cc, -self.sc, z, o))
+
+    def rotor_velocity(self, R_CN, p, p_dot):
+        """Velocity, in coned blade axes, of the point at p (blade axes) moving at ṗ relative to them.
+
+        v = R_CNᵀ (v_T + ω_N × ρ_H) + ω_C × p + ṗ with ω_C = R_CNᵀ ω_N + ψ̇ R2(cone) e1 (notes §2).
+        """
+        v_H = self.fixed_point_velocity(self.rho_H)
+        RT = _tr(R_CN)
+        omega_C = _add(_mv(RT, self.omega_N), [self.psi_dot * self.cc, self.alg.zero, self.psi_dot * self.sc])
+        v = _add(_mv(RT, v_H), _cross([self.alg.trunc(x) for x in omega_C], p), p_dot)
+        return [self.alg.trunc(x) for x in v]
+
+    def spin_rate(self):
+        """Absolute spin rate of the rotor about the shaft, ψ̇ + ω_N·b1 (rad/s)."""
+        return self.alg.trunc(self.psi_dot + sum(w * b_ for w, b_ in zip(self.omega_N, self.b1, strict=True)))
+
+
+def _dot(alg, u, v):
+    return alg.trunc(sum((x * y for x, y in zip(u, v, strict=True)), alg.zero))
+
+
+def _blade_point(kin: _Kinematics, j: int, span: dict):
+    """Position and rate of a blade point of blade j in coned blade axes (notes §2, with foreshortening)."""
+    A = kin.alg
+    qf, qe = A.small(QF[j]), A.small(QE[j])
+    qf_d, qe_d = A.small(RATE[QF[j]]), A.small(RATE[QE[j]])
+    r, Pf, Pe, Wf, We = (span[s] for s in _SPAN)
+    p = [Pf * qf, -Pe * qe, r - (Wf * qf * qf + We * qe * qe) * A.half]
+    p_dot = [Pf * qf_d, -Pe * qe_d, -(Wf * qf * qf_d + We * qe * qe_d)]
+    return p, p_dot
+
+
+@cache
+def energies(with_roller: bool) -> tuple[sp.Expr, sp.Expr]:
+    """Kinetic and potential energy T, U of the turbine (J), truncated at second order (module docstring).
+
+    T (notes §3): blades ½∫μ|ṙ|², tower Ritz mass, tower-top point mass, nacelle (translation and rotation),
+    hub mass at the apex and its spin inertia, generator spin inertia (HSS parallel to the shaft); with rollers,
+    ½ me |V|² of each roller (eqs. 8, 12). U: blade bending, tower-top stiffness, drivetrain torsion (notes
+    §4.4), gravity of blades, nacelle, hub and rollers (physical mass m, eq. 14).
+
+    The rollers' terms of second order in the tower-top DOFs are dropped: they are the rollers' share of the
+    tower-top mass and gyroscopic matrices, me/(rotor–nacelle mass) ≲ 3e-4 of those, and they would double
+    the size of T. The first-order terms, which carry the hub motion into the roller and its reaction back
+    onto the tower, stay.
+    """
+    A = _Series()
+    G = A.sym
+    kin = _Kinematics(A)
+    T, U = A.zero, A.zero
+    span = {s: G(s) for s in _SPAN}
+    for j in range(N_BLADES):
+        R_CN = kin.azimuth_frame(G(_CP[j]), G(_SP[j]))
+        p, p_dot = _blade_point(kin, j, span)
+        v = kin.rotor_velocity(R_CN, p, p_dot)
+        T += A.span_integral(_dot(A, v, v)) * A.half
+        U += G(g) * A.span_integral(kin.height(_add(kin.rho_H, _mv(R_CN, p))))
+        U += (G(kf) * G(QF[j]) ** 2 + G(ke) * G(QE[j]) ** 2) * A.half
+        if with_roller:
+            qf, qf_d = A.small(QF[j]), A.small(RATE[QF[j]])
+            qe, qe_d = G(QE[j]), G(RATE[QE[j]])  # exact in q_e and θ, as the 2-DOF model (eq. 11)
+            sb, cb = G(_SB[j]), G(_CB[j])
+            beta_d = G(b) * qe_d + G(RATE[THETA[j]])
+            p_r = [G(af) * qf, -(G(a) * qe + G(Re) * sb), G(x0) + G(Re) * cb]
+            p_r_dot = [G(af) * qf_d, -(G(a) * qe_d + G(Re) * cb * beta_d), -G(Re) * sb * beta_d]
+            v_r = kin.rotor_velocity(R_CN, p_r, p_r_dot)
+            T += G(me) * A.first_order_in_tower(_dot(A, v_r, v_r)) * A.half
+            U += G(m) * G(g) * kin.height(_add(kin.rho_H, _mv(R_CN, p_r)))
+    # Tower top (notes §4.3): the same 2×2 Ritz form in both planes, q9 and q10 being the bending slopes.
+    for pl, (u, th) in (("fa", (q7, q10)), ("ss", (q8, q9))):
+        Muu, Mut, Mtt = (G(_PLANE[f"M{pl}_{k}"]) for k in ("uu", "ut", "tt"))
+        Kuu, Kut, Ktt = (G(_PLANE[f"K{pl}_{k}"]) for k in ("uu", "ut", "tt"))
+        du, dth = G(RATE[u]), G(RATE[th])
+        T += (Muu * du * du + 2 * Mut * du * dth + Mtt * dth * dth) * A.half
+        U += (Kuu * G(u) ** 2 + 2 * Kut * G(u) * G(th) + Ktt * G(th) ** 2) * A.half
+    T += (G(Mtw_yaw) * G(RATE[q11]) ** 2 + G(m_top) * (G(RATE[q7]) ** 2 + G(RATE[q8]) ** 2)) * A.half
+    U += G(Ktw_yaw) * G(q11) ** 2 * A.half
+    # Nacelle, rigid in N.
+    rho_nac = [G(x_nac), A.zero, G(z_nac)]
+    v_nac = kin.fixed_point_velocity(rho_nac)
+    w = kin.omega_N
+    T += G(m_nac) * _dot(A, v_nac, v_nac) * A.half
+    T += A.trunc(G(Ixx_nac) * w[0] ** 2 + G(Iyy_nac) * w[1] ** 2 + G(Izz_nac) * w[2] ** 2) * A.half
+    U += G(g) * (G(m_nac) * kin.height(rho_nac) + G(m_hub) * kin.height(kin.rho_H))
+    # Hub and generator: spin inertias about the shaft (transverse inertias neglected).
+    v_hub = kin.fixed_point_velocity(kin.rho_H)
+    T += G(m_hub) * _dot(A, v_hub, v_hub) * A.half
+    spin = kin.spin_rate()
+    T += G(J_hub) * A.trunc(spin * spin) * A.half
+    # HSS parallel to the shaft, spinning at N ψ̇ + q̇13 relative to the nacelle.
+    gen = G(N_gear) * kin.psi_dot + G(RATE[q13]) + spin - kin.psi_dot
+    T += G(J_gen) * A.trunc(gen * gen) * A.half
+    T_expr, U_expr = (A.to_expr(A.on_circle(A.trunc(e))) for e in (T, U))
+    U_expr += k_dt * (q13 / N_gear) ** 2 / 2  # notes §4.4: twist q12 − φ_gen/N = −q13/N
+    return T_expr, U_expr
+
+
+def generalised_forces(with_roller: bool, smooth: bool) -> tuple[tuple[sp.Expr, ...], tuple[sp.Symbol, ...]]:
+    """Non-conservative generalised forces and the input symbols (notes §3, §4.2; eqs. 17–20 for the rollers).
+
+    Q = u_Q (external, e.g. aerodynamic, one per DOF) − structural damping; the generator torque Tg (HSS)
+    does work −Tg δφ_gen = −Tg (N δq12 + δq13); the drivetrain damper acts on the twist rate −q̇13/N; the
+    roller friction is eq. (18) with the
+    normal force of eq. (17) at the rotor's absolute spin rate.
+    """
+    coords = Q16 if with_roller else Q13
+    u_Q = {s: sp.Symbol(f"Q_{s.name}", real=True) for s in coords}
+    Tg = sp.Symbol("Tg", real=True)
+    d = {s: RATE[s] for s in coords}
+    Q = {s: u_Q[s] for s in coords}
+    for j in range(N_BLADES):
+        Q[QF[j]] -= cf * d[QF[j]]
+        Q[QE[j]] -= ce * d[QE[j]]
+    for pl, (u, th) in (("fa", (q7, q10)), ("ss", (q8, q9))):
+        Q[u] -= _PLANE[f"C{pl}_uu"] * d[u] + _PLANE[f"C{pl}_ut"] * d[th]
+        Q[th] -= _PLANE[f"C{pl}_ut"] * d[u] + _PLANE[f"C{pl}_tt"] * d[th]
+    Q[q11] -= Ctw_yaw * d[q11]
+    twist_rate = -d[q13] / N_gear  # δ(twist) = −δq13/N
+    Q[q13] += c_dt * twist_rate / N_gear - Tg
+    Q[q12] -= N_gear * Tg
+    if with_roller:
+        # ω_N·b1 at first order in the tower-top angles: −q̇9 cos(tilt) − q̇11 sin(tilt).
+        spin = _Kinematics(_Exact()).spin_rate().subs(dict.fromkeys((q9, q10, q11), 0))
+        for j in range(N_BLADES):
+            rate = d[THETA[j]]
+            normal = m * Re * rate**2 + m * x0 * spin**2 * sp.cos(b * QE[j] + THETA[j])  # eq. (17)
+            sign = sp.tanh(rate / eps) if smooth else sp.sign(rate)
+            Q[THETA[j]] -= mu * Re * normal * sign  # eqs. (18), (20)
+    return tuple(Q[s] for s in coords), (*u_Q.values(), Tg)
+
+
+def turbine_system(with_roller: bool, smooth: bool = False) -> LagrangianSystem:
+    """The Lagrangian system of ``turbine16`` (with_roller) or ``turbine13``."""
+    T, U = energies(with_roller)
+    Q, inputs = generalised_forces(with_roller, smooth)
+    coords = Q16 if with_roller else Q13
+    return LagrangianSystem(
+        name="turbine16" if with_roller else "turbine13",
+        t=t,
+        q=coords,
+        qd=tuple(RATE[s] for s in coords),
+        T=T,
+        U=U,
+        Q=Q,
+        params=PARAMS16 if with_roller else PARAMS13,
+        inputs=inputs,
+    )
+
+
+# ---------------------------------------------------------------- station kinematics (exact)
+s_blade, s_r, s_phi_f, s_phi_e, s_w_f, s_w_e = sp.symbols("blade r phi_f phi_e w_f w_e", real=True)
+STATION = (
+    Quantity(s_blade, "-", "blade index 0, 1, 2 (azimuth offset 2 pi blade/3)"),
+    Quantity(s_r, "m", "distance of the station from the rotor apex along the blade axis"),
+    Quantity(s_phi_f, "-", "flap mode shape at the station, Phi_f(r)"),
+    Quantity(s_phi_e, "-", "edge mode shape at the station, Phi_e(r)"),
+    Quantity(s_w_f, "1/m", "int_0^r Phi_f'^2 (foreshortening; 0 ignores this second-order term)"),
+    Quantity(s_w_e, "1/m", "int_0^r Phi_e'^2 (foreshortening; 0 ignores this second-order term)"),
+)
+
+
+def _station_geometry(coords: tuple[sp.Symbol, ...]):
+    """Exact inertial position, partial velocities and unit vectors e_n, e_t of a blade station."""
+    kin = _Kinematics(_Exact())
+    psi = q12 + 2 * sp.pi * s_blade / N_BLADES
+    R_CN = kin.azimuth_frame(sp.cos(psi), sp.sin(psi))
+    span = {_r: s_r, _Pf: s_phi_f, _Pe: s_phi_e, _Wf: s_w_f, _We: s_w_e}
+    # The blade index selects the station's modal coordinates by Lagrange weights in it, exactly 1 and 0 at
+    # the integers 0, 1, 2 (a symbolic index keeps one Function for all three blades).
+    weights = [sp.prod([(s_blade - k) / (j - k) for k in range(N_BLADES) if k != j]) for j in range(N_BLADES)]
+    qf = sum(wj * QF[j] for j, wj in enumerate(weights))
+    qe = sum(wj * QE[j] for j, wj in enumerate(weights))
+    r, Pf, Pe, Wf, We = (span[s] for s in _SPAN)
+    p = [Pf * qf, -Pe * qe, r - (Wf * qf**2 + We * qe**2) / 2]
+    pos = sp.Matrix(_add(kin.r_T, _mv(kin.R_N, _add(kin.rho_H, _mv(R_CN, p)))))
+    J = pos.jacobian(coords)
+    vel = J * sp.Matrix([RATE[s] for s in coords])
+    R = sp.Matrix(_mm(kin.R_N, R_CN))
+    e_n, e_t = R.col(0), -R.col(1)
+    return pos, vel, J, e_n, e_t
+
+
+def station_functions(with_roller: bool) -> tuple[ExtraFunction, ...]:
+    """``{model}_station``, ``{model}_point`` and ``{model}_rotor`` (see the interface in the README)."""
+    coords = Q16 if with_roller else Q13
+    pos, vel, J, e_n, e_t = _station_geometry(coords)
+    station = ExtraFunction(
+        what="station",
+        args=("x", "t", "p", "s"),
+        extra_args={"s": STATION},
+        outputs=(
+            ("v_n", sp.Matrix([(e_n.T * vel)[0]])),
+            ("v_t", sp.Matrix([(e_t.T * vel)[0]])),
+            ("J_n", e_n.T * J),
+            ("J_t", e_t.T * J),
+            ("pos", pos),
+        ),
+        description="blade station: velocity along e_n, e_t (m/s), partial velocities (1 x ndof), position (m)",
+    )
+    point = ExtraFunction(
+        what="point",
+        args=("x", "t", "p", "s"),
+        extra_args={"s": STATION},
+        outputs=(("pos", pos), ("vel", vel), ("J", J)),
+        description="blade station in the inertial frame: position (m), velocity (m/s), d pos/dq (3 x ndof)",
+    )
+    kin = _Kinematics(_Exact())
+    psis = list(PSI)
+    frames = [sp.Matrix(_mm(kin.R_N, kin.azimuth_frame(sp.cos(ps), sp.sin(ps)))) for ps in psis]
+    rotor = ExtraFunction(
+        what="rotor",
+        args=("x", "t", "p"),
+        extra_args={},
+        outputs=(
+            ("psi", sp.Matrix(psis)),
+            ("Omega", sp.Matrix([kin.psi_dot])),
+            ("omega_gen", sp.Matrix([N_gear * RATE[q12] + RATE[q13]])),
+            ("e_n", sp.Matrix.hstack(*(R.col(0) for R in frames))),
+            ("e_t", sp.Matrix.hstack(*(-R.col(1) for R in frames))),
+        ),
+        description="azimuths (rad), rotor and generator speed relative to the nacelle (rad/s), blade axes",
+    )
+    return station, point, rotor
+
+
+# ---------------------------------------------------------------- model specs
+def _quantities(with_roller: bool) -> tuple[tuple[Quantity, ...], tuple[Quantity, ...]]:
+    desc = {}
+    for j in range(N_BLADES):
+        desc[QF[j]] = ("m", f"flap tip displacement of blade {j + 1}, along e_n (downwind)")
+        desc[QE[j]] = ("m", f"edge tip displacement of blade {j + 1}, along e_t (direction of rotation)")
+        desc[THETA[j]] = ("rad", f"roller angle in blade {j + 1}, as theta of blade_roller")
+    desc |= {
+        q7: ("m", "tower-top fore-aft translation along X1 (downwind)"),
+        q8: ("m", "tower-top side-side translation along X2"),
+        q9: ("rad", "tower-top rotation about -X1 (side-side slope)"),
+        q10: ("rad", "tower-top rotation about +X2 (fore-aft slope)"),
+        q11: ("rad", "tower-top rotation about +X3 (torsion)"),
+        q12: ("rad", "rotor azimuth of blade 1 relative to the nacelle, 0 = blade up (LSS)"),
+        q13: ("rad", "generator (HSS) rotation relative to the nacelle minus N_gear q12 (= -N_gear x twist)"),
+    }
+    coords = Q16 if with_roller else Q13
+    states = tuple(Quantity(s, *desc[s]) for s in coords)
+    states += tuple(Quantity(RATE[s], f"{desc[s][0]}/s", f"rate of {s.name}") for s in coords)
+    _, inputs = generalised_forces(with_roller, smooth=False)
+    units = {s.name: "m" for s in (*QF, *QE, q7, q8)}
+    inq = tuple(
+        Quantity(u, "N" if units.get(s.name) else "N m", f"external generalised force on {s.name} (aerodynamics)")
+        for s, u in zip(coords, inputs[:-1], strict=True)
+    )
+    inq += (Quantity(inputs[-1], "N m", "generator torque on the HSS, braking the generator when > 0"),)
+    return states, inq
+
+
+def models() -> list[ModelSpec]:
+    """The models this module defines, ready for `derive.emit`."""
+    specs = []
+    for with_roller in (False, True):
+        name = "turbine16" if with_roller else "turbine13"
+        states, inputs = _quantities(with_roller)
+        if with_roller:
+            variants = {"": turbine_system(True, smooth=False), "smooth": turbine_system(True, smooth=True)}
+            options = {
+                "friction": {"": "sign(theta_dot)", "smooth": "tanh(theta_dot/eps)"},
+                "eps_default": EPS_DEFAULT,
+                "order": ORDER,
+                "lagrange": "polynomial",
+                "solve": "scaled",
+            }
+            description = "NREL 5 MW turbine with a roller damper in each blade, 16-DOF (Zhang et al. 2014, Sec. 2-3)"
+        else:
+            variants = {"": turbine_system(False)}
+            options = {"order": ORDER, "lagrange": "polynomial", "solve": "scaled"}
+            description = (
+                "NREL 5 MW turbine, 13-DOF: blade flap/edge, tower top, rotor, generator (Zhang et al. 2014, Sec. 2)"
+            )
+        specs.append(
+            ModelSpec(
+                name=name,
+                description=description,
+                source=SOURCE,
+                variants=variants,
+                states=states,
+                inputs=inputs,
+                time=Quantity(t, "s", "time (the turbine's equations are autonomous; t is unused)"),
+                params=tuple(_P[s.name] for s in (PARAMS16 if with_roller else PARAMS13)),
+                options=options,
+                extra=station_functions(with_roller),
+            )
+        )
+    return specs

@@ -1,0 +1,157 @@
+"""`optimize`: the damper's best tuning on a load, by IPOPT or by the grid of the paper's Fig. 7."""
+
+from __future__ import annotations
+
+import os
+import time
+
+from rollersim.loads import LoadRecord, read_load, synthetic_load
+from rollersim.optimize import ipopt
+from rollersim.optimize.problem import DESIGN, Problem, check_mass_ratio
+from rollersim.optimize.sweep import Grid, grid_optimum, parse_values, sweep
+from rollersim.params import preset as make_preset
+from rollersim.validation import InputError, check_range
+
+METHODS = ("ipopt", "grid")
+#: The grid method's default grid: the sweep's (Fig. 7), 41 × 41.
+DEFAULT_FREQ_RATIO = "0.85:1.05:41"
+DEFAULT_MU = "0:0.08:41"
+
+
+def resolve_load(
+    load: LoadRecord | str | os.PathLike,
+    preset: str,
+    x0: float,
+    *,
+    t_end: float = 600.0,
+    dt: float = 0.01,
+    seed: int = 0,
+    x0_origin: str = "hub",
+    V0: float | None = None,
+    I: float | None = None,  # noqa: E741  (the paper's and the CLI's name of the intensity)
+) -> LoadRecord:
+    """A LoadRecord from ``"synthetic"`` (seeded, for the preset's blade), ``"turbine"``, a file, or a record.
+
+    ``"turbine"``: blade 1's edgewise modal load of the 13-DOF turbine in turbulence at `V0` (m/s, default 15)
+    and intensity `I` (-, default 0.1), `seed`, `t_end` s at `dt` s, from the cache of
+    `rollersim.wind.loads.turbine_load` (generated on the first call).
+    """
+    if isinstance(load, LoadRecord):
+        return load
+    if str(load) == "turbine":
+        from rollersim.wind import loads as turbine_loads  # noqa: PLC0415  (CasADi turbine only when asked)
+
+        spec = turbine_loads.LoadSpec(
+            V0=turbine_loads.DEFAULT_V0 if V0 is None else V0,
+            I=turbine_loads.DEFAULT_I if I is None else I,
+            seed=seed,
+            t=t_end,
+            dt=dt,
+        )
+        return turbine_loads.turbine_load(spec)
+    if V0 is not None or I is not None:
+        raise InputError(f"V0 and I apply only to load = 'turbine'; got load = {str(load)!r}")
+    if str(load) == "synthetic":
+        blade = make_preset(preset, x0=x0, x0_origin=x0_origin)
+        return synthetic_load(t_end, dt, omega0=blade.omega0, Omega=blade.Omega, seed=seed)
+    return read_load(load)
+
+
+def optimize(
+    preset: str = "paper",
+    mass_ratio: float = 0.02,
+    x0: float = 45.0,
+    load: LoadRecord | str | os.PathLike = "synthetic",
+    *,
+    method: str = "ipopt",
+    free: tuple[str, ...] = ("freq_ratio", "mu"),
+    bounds: dict[str, tuple[float, float]] | None = None,
+    theta_max: float | None = None,
+    n_starts: int = 3,
+    freq_ratio: str = DEFAULT_FREQ_RATIO,
+    mu: str = DEFAULT_MU,
+    t_end: float = 600.0,
+    dt: float = 0.01,
+    seed: int = 0,
+    x0_origin: str = "hub",
+    V0: float | None = None,
+    I: float | None = None,  # noqa: E741
+    workers: int | None = None,
+    progress: bool = False,
+) -> ipopt.Optimum:
+    """Maximise the reduction ratio η (eq. 25) over the damper's tuning.
+
+    Parameters
+    ----------
+    preset : {"paper", "nrel5mw"}
+        The blade.
+    mass_ratio : float
+        m/m0 (-), in (0, 1); a start value when free.
+    x0 : float
+        Damper position (m, from `x0_origin`); a start value when free.
+    load : LoadRecord, "synthetic" or path
+        f0(t) (N); ``"synthetic"`` is the seeded stand-in of `rollersim.synthetic_load` (`t_end`, `dt`,
+        `seed`); ``"turbine"`` the 13-DOF turbine's load in turbulence at `V0` (m/s) and `I` (-) with
+        `seed`, `t_end`, `dt` (`resolve_load`, cached).
+    method : {"ipopt", "grid"}
+        Gradient-based (`rollersim.optimize.ipopt`: smooth friction by continuation in ε, re-evaluated
+        with sign(θ̇), multi-start) or the best cell of a grid (sign friction).
+    free : tuple of str
+        IPOPT's free variables among ``freq_ratio``, ``mu``, ``x0``, ``mass_ratio``.
+    bounds : dict, optional
+        (lo, hi) per free variable (defaults: `rollersim.optimize.ipopt.DEFAULT_BOUNDS`).
+    theta_max : float, optional
+        Constraint max|θ| ≤ θmax (rad): a roller kept within an arc allows an arc-shaped track.
+    n_starts : int
+        IPOPT starts (local maxima of a coarse scan).
+    freq_ratio, mu : str
+        The grid method's axes (``START:STOP:N`` or a list), default Fig. 7's 41 × 41.
+
+    Returns
+    -------
+    Optimum
+        ωd/ω0, μ, η (sign friction), Re (m), ωd (rad/s), max|θ| (rad), the load's description and hash,
+        the number of simulations, the wall time (s) and ∂η/∂(ωd/ω0, μ, x0, m/m0) at the optimum.
+    """
+    t_start = time.perf_counter()
+    if method not in METHODS:
+        raise InputError(f"method = {method!r}; allowed: {', '.join(METHODS)}")
+    check_mass_ratio(mass_ratio)
+    if theta_max is not None:
+        check_range("theta_max", theta_max, 0, lo_open=True, unit="rad")
+    record = resolve_load(load, preset, x0, t_end=t_end, dt=dt, seed=seed, x0_origin=x0_origin, V0=V0, I=I)
+    problem = Problem(preset, record, x0_origin=x0_origin)
+    if method == "ipopt":
+        return ipopt.optimize_problem(
+            problem, mass_ratio, x0, free=tuple(free), bounds=bounds, theta_max=theta_max, n_starts=n_starts
+        )
+    grid = Grid((mass_ratio,), (x0,), parse_values("freq_ratio", freq_ratio), parse_values("mu", mu))
+    result = sweep(problem, grid, workers=workers, progress=progress)
+    ds = result.dataset
+    if theta_max is not None:
+        ds = ds.where(ds["theta_max"] <= theta_max)
+        if not bool(ds["eta"].notnull().any()):
+            raise InputError(f"theta_max = {theta_max:g} rad: no grid cell keeps max|θ| within it")
+    best = grid_optimum(ds, mass_ratio, x0)
+    sub = ds.sel(mass_ratio=mass_ratio, x0=x0).isel(freq_ratio=best["i"], mu=best["j"])
+    sens = ipopt.Evaluator(problem, DESIGN, {}, ipopt.EPS_SCHEDULE[-1])
+    grad = sens([best["freq_ratio"], best["mu"], x0, mass_ratio]).grad_eta
+    sensitivities = dict(zip(DESIGN, (float(v) for v in grad), strict=True))
+    return ipopt.Optimum(
+        method="grid",
+        freq_ratio=best["freq_ratio"],
+        mu=best["mu"],
+        x0=x0,
+        mass_ratio=mass_ratio,
+        eta=best["eta"],
+        theta_max=best["theta_max"],
+        Re=problem.Re(best["freq_ratio"], x0),
+        omega_d=problem.omega_d(best["freq_ratio"], x0),
+        load=problem.describe_load(),
+        evaluations=grid.n_cases + 2,  # the grid, the uncontrolled blade, the sensitivity run
+        wall_s=time.perf_counter() - t_start,
+        eps=ipopt.EPS_SCHEDULE[-1],
+        sensitivities=sensitivities,
+        d_eta_d_m=sensitivities["mass_ratio"] / problem.blade(x0).m0,
+        rotations=float(sub["rotations"]),
+    )

@@ -1,0 +1,163 @@
+"""``rollersim sweep`` and ``rollersim optimize``: `register` adds them to the ``rollersim`` parser."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--preset", default="paper", help="blade parameters: paper (Table 1) or nrel5mw")
+    p.add_argument("--x0-origin", choices=("hub", "root"), default="hub", help="origin of x0")
+    p.add_argument("--load", default="synthetic", help="'synthetic' or a CSV (t,f0) / NetCDF load file")
+    p.add_argument("--t-end", type=float, default=600.0, help="duration of the synthetic load (s)")
+    p.add_argument("--dt", type=float, default=0.01, help="time step of the synthetic load (s)")
+    p.add_argument("--seed", type=int, default=None, help="seed of a generated load (default 0 synthetic, 1 turbine)")
+
+
+def register(subparsers) -> None:
+    """Add the ``sweep`` and ``optimize`` subcommands (``set_defaults(run=...)``) to `subparsers`."""
+    s = subparsers.add_parser(
+        "sweep",
+        help="grid sweep of eta over the damper's tuning (Fig. 7), resumable, local or on Dask",
+        description="Sweep eta (eq. 25), sigma_q, max|theta| and roller rotations over a design grid. "
+        "Results go to a store that a killed sweep resumes: run the same command again.",
+    )
+    _add_common(s)
+    s.add_argument("--mass-ratio", default="0.01,0.02,0.03,0.04", help="m/m0 values (list or START:STOP:N)")
+    s.add_argument("--x0", default="45", help="damper position(s) (m)")
+    s.add_argument("--freq-ratio", default="0.85:1.05:41", help="omega_d/omega0: START:STOP:N or a list")
+    s.add_argument("--mu", default="0:0.08:41", help="friction coefficient: START:STOP:N or a list")
+    s.add_argument("--friction", choices=("sign", "smooth"), default="sign", help="sign(theta_dot) or tanh")
+    s.add_argument("--eps", type=float, default=None, help="tanh smoothing rate (rad/s)")
+    s.add_argument("--out", default="rollersim-sweep", help="output folder (sweep.nc, fig7.png)")
+    s.add_argument("--store", default=None, help="result store (default: OUT.store beside OUT)")
+    s.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="run on a Dask cluster")
+    s.add_argument("--workers", type=int, default=None, help="local threads (default: CPU count)")
+    s.add_argument("--no-progress", action="store_true", help="no progress bar")
+    s.set_defaults(run=run_sweep)
+
+    o = subparsers.add_parser(
+        "optimize",
+        help="the damper's optimum tuning by IPOPT (exact gradients) or by grid",
+        description="Maximise eta (eq. 25) over omega_d/omega0 and mu (optionally x0 and m/m0).",
+    )
+    _add_common(o)
+    o.add_argument("--V0", type=float, default=None, help="turbine loads' mean wind speed (m/s; selects them)")
+    o.add_argument("--I", type=float, default=None, help="turbine loads' turbulence intensity (-; selects them)")
+    o.add_argument("--mass-ratio", type=float, default=0.02, help="m/m0 (-)")
+    o.add_argument("--x0", type=float, default=45.0, help="damper position (m)")
+    o.add_argument("--method", choices=("ipopt", "grid"), default="ipopt")
+    o.add_argument("--free", default="freq_ratio,mu", help="IPOPT's free variables among freq_ratio,mu,x0,mass_ratio")
+    o.add_argument("--theta-max", type=float, default=None, help="constraint max|theta| <= THETA_MAX (rad)")
+    o.add_argument("--starts", type=int, default=3, help="IPOPT starts (local maxima of a coarse scan)")
+    o.add_argument("--freq-ratio", default="0.85:1.05:41", help="grid method: omega_d/omega0 axis")
+    o.add_argument("--mu", default="0:0.08:41", help="grid method: mu axis")
+    o.add_argument("--json", action="store_true", help="print one JSON object")
+    o.set_defaults(run=run_optimize)
+
+
+def run_sweep(args: argparse.Namespace) -> int:
+    """``rollersim sweep``: run or resume the sweep, write sweep.nc and fig7.png into --out."""
+    from rollersim.optimize import sweep as sw  # noqa: PLC0415  (keeps `rollersim --help` instant)
+    from rollersim.optimize.api import resolve_load  # noqa: PLC0415
+    from rollersim.optimize.problem import Problem  # noqa: PLC0415
+    from rollersim.outputs import OutputSet  # noqa: PLC0415
+
+    grid = sw.Grid(
+        sw.parse_values("mass_ratio", args.mass_ratio),
+        sw.parse_values("x0", args.x0),
+        sw.parse_values("freq_ratio", args.freq_ratio),
+        sw.parse_values("mu", args.mu),
+    )
+    load = resolve_load(args.load, args.preset, grid.x0[0], t_end=args.t_end, dt=args.dt,
+                        seed=0 if args.seed is None else args.seed, x0_origin=args.x0_origin)  # fmt: skip
+    eps = {} if args.eps is None else {"eps": args.eps}
+    problem = Problem(args.preset, load, friction=args.friction, x0_origin=args.x0_origin, **eps)
+    out = Path(args.out)
+    store = Path(args.store) if args.store else out.with_name(out.name + ".store")
+    # ~40 bytes per cell in sweep.nc, plus the figure.
+    with OutputSet(out, command="sweep", expected_bytes=64 * grid.n_cases + 2_000_000) as outputs:
+        result = sw.sweep(problem, grid, store, scheduler=args.scheduler, workers=args.workers,
+                          progress=not args.no_progress)  # fmt: skip
+        ds = result.dataset
+        ds.to_netcdf(outputs.path("sweep.nc"), engine="scipy")
+        sw.plot_fig7(ds, outputs.path("fig7.png"))
+    print(f"load: {load.label}; uncontrolled sigma_q = {ds.attrs['sigma_q0']:.4f} m")
+    for mr in grid.mass_ratio:
+        for x0 in grid.x0:
+            best = sw.grid_optimum(ds, mr, x0)
+            print(
+                f"m/m0 = {mr:g}, x0 = {x0:g} m: eta max {100 * best['eta']:.2f} % at omega_d/omega0 = "
+                f"{best['freq_ratio']:.4g}, mu = {best['mu']:.4g} (max|theta| {best['theta_max']:.3f} rad)"
+            )
+    n_div = int(ds["diverged"].sum())
+    if n_div:
+        print(f"warning: {n_div} case(s) diverged (NaN in sweep.nc)", file=sys.stderr)
+    print(
+        f"{grid.n_cases} cases in {result.n_tasks} tasks ({result.reused} from the store {store}, "
+        f"{result.computed} computed) in {result.wall_s:.1f} s; wrote {out / 'sweep.nc'}, {out / 'fig7.png'}"
+    )
+    return 0
+
+
+def _fmt(v: float | None, spec: str = ".4g") -> str:
+    return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
+
+
+def run_optimize(args: argparse.Namespace) -> int:
+    """``rollersim optimize``: print the optimum (JSON with --json)."""
+    from rollersim.optimize.api import optimize  # noqa: PLC0415
+
+    free = tuple(v.strip() for v in args.free.split(",") if v.strip())
+    # --V0 or --I select the turbine loads (`rollersim.wind.loads`); otherwise --load, default synthetic.
+    turbine = args.load == "turbine" or (args.load == "synthetic" and (args.V0 is not None or args.I is not None))
+    seed = args.seed if args.seed is not None else (1 if turbine else 0)
+    opt = optimize(
+        args.preset,
+        args.mass_ratio,
+        args.x0,
+        "turbine" if turbine else args.load,
+        method=args.method,
+        free=free,
+        theta_max=args.theta_max,
+        n_starts=args.starts,
+        freq_ratio=args.freq_ratio,
+        mu=args.mu,
+        t_end=args.t_end,
+        dt=args.dt,
+        seed=seed,
+        x0_origin=args.x0_origin,
+        V0=args.V0,
+        I=args.I,
+    )
+    if args.json:
+        print(json.dumps(opt.as_json(), allow_nan=False))
+        return 0
+    load = opt.load
+    print(f"optimum by {opt.method} on {load['label']} (sha256 {load['sha256'][:12]})")
+    print(
+        f"  omega_d/omega0 = {opt.freq_ratio:.5g}, mu = {opt.mu:.5g}   (m/m0 = {opt.mass_ratio:g}, x0 = {opt.x0:g} m)"
+    )
+    smooth = f"; {100 * opt.eta_smooth:.2f} % with tanh friction, eps = {opt.eps:g} rad/s" if opt.eta_smooth else ""
+    print(f"  eta = {100 * opt.eta:.2f} % (eq. 25, sign friction{smooth})")
+    print(
+        f"  Re = {opt.Re:.4f} m, omega_d = {opt.omega_d:.4f} rad/s, max|theta| = {opt.theta_max:.4f} rad, "
+        f"rotations = {_fmt(opt.rotations, '.0f')}"
+    )
+    if opt.sensitivities:
+        s = opt.sensitivities
+        print(
+            f"  d eta/d(omega_d/omega0) = {s['freq_ratio']:.4g}, d eta/d mu = {s['mu']:.4g}, "
+            f"d eta/d x0 = {s['x0']:.4g} 1/m, d eta/d(m/m0) = {s['mass_ratio']:.4g} "
+            f"(d eta/d m = {opt.d_eta_d_m:.4g} 1/kg; tanh friction, eps = {opt.eps:g} rad/s)"
+        )
+    for st in opt.starts:
+        where = ", ".join(f"{k} {v:.4g}" for k, v in st.start.items())
+        eta = "n/a" if st.eta is None else f"{100 * st.eta:.2f} %"
+        print(f"  start ({where}), {st.path}: {st.status}, {st.iterations} iterations, eta {eta}")
+    print(f"  {opt.evaluations} simulations in {opt.wall_s:.1f} s")
+    return 0

@@ -1,0 +1,144 @@
+"""The design problem shared by sweeps and the optimiser: blade preset, load, design variables → parameters.
+
+The design variables are those of the paper's Section 4 (Fig. 7): the mass ratio m/m0, the frequency
+ratio ωd/ω0 of eq. (24), the friction coefficient μ, and the damper position x0 (m, from the hub
+centre). A design becomes model parameters through `rollersim.params.RollerDamper.from_tuning` (a
+solid steel ball, as `rollersim simulate`), so that a sweep's cell, an optimum and ``rollersim
+simulate`` with the same numbers run the same model.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rollersim import params
+from rollersim.artefacts import Model, load_model
+from rollersim.loads import LoadRecord
+from rollersim.validation import InputError, check_range
+
+#: Design variables in their fixed order (the sensitivity directions of `rollersim.optimize.ipopt`).
+DESIGN = ("freq_ratio", "mu", "x0", "mass_ratio")
+DESIGN_UNITS = {"freq_ratio": "", "mu": "", "x0": "m", "mass_ratio": ""}
+FRICTIONS = ("sign", "smooth")
+
+
+def load_sha256(load: LoadRecord) -> str:
+    """sha256 of a load record's samples (t and f0 as little-endian float64): what a result was computed on."""
+    h = hashlib.sha256()
+    for a in (load.t, load.f0):
+        h.update(np.ascontiguousarray(a, dtype="<f8").tobytes())
+    return h.hexdigest()
+
+
+def check_mass_ratio(value: float) -> float:
+    """m/m0 must lie in (0, 1] (as `RollerDamper.from_tuning` checks it), before any computation."""
+    return check_range("mass_ratio", value, 0, 1, lo_open=True)
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A blade preset on one load record, with the friction law of the runs.
+
+    Attributes
+    ----------
+    preset : str
+        ``"paper"`` or ``"nrel5mw"`` (`rollersim.params.preset`).
+    load : LoadRecord
+        The shared load f0(t) (N).
+    friction : {"sign", "smooth"}
+        sign(θ̇) (eq. 18) or tanh(θ̇/ε).
+    eps : float
+        ε of tanh(θ̇/ε) (rad/s); ignored by the sign variant (the model still takes it as a parameter).
+    x0_origin : {"hub", "root"}
+        Origin of x0.
+    """
+
+    preset: str
+    load: LoadRecord
+    friction: str = "sign"
+    eps: float = 1e-3
+    x0_origin: params.Origin = "hub"
+    _blades: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.preset not in params.PRESETS:
+            raise InputError(f"preset = {self.preset!r}; allowed: {', '.join(params.PRESETS)}")
+        if self.friction not in FRICTIONS:
+            raise InputError(f"friction = {self.friction!r}; allowed: {', '.join(FRICTIONS)}")
+        check_range("eps", self.eps, 0, lo_open=True, unit="rad/s")
+        if self.load.t.size < 3:
+            raise InputError(f"load has {self.load.t.size} samples; a sweep needs at least 3")
+
+    @property
+    def model(self) -> Model:
+        """The blade–roller model."""
+        return load_model("blade_roller")
+
+    @property
+    def variant(self) -> str:
+        """Function variant of the friction law."""
+        return "smooth" if self.friction == "smooth" else ""
+
+    @property
+    def t0(self) -> float:
+        """Start time of the record (s)."""
+        return float(self.load.t[0])
+
+    @property
+    def dt(self) -> float:
+        """Time step (s): the load's."""
+        return self.load.dt
+
+    def blade(self, x0: float) -> params.BladeModal:
+        """The preset's blade with the damper at x0 (m), cached."""
+        if x0 not in self._blades:
+            self._blades[x0] = params.preset(self.preset, x0=x0, x0_origin=self.x0_origin)
+        return self._blades[x0]
+
+    def values(self, freq_ratio: float, mu: float, x0: float, mass_ratio: float, eps: float | None = None) -> dict:
+        """Every model parameter of one design, by name (validated)."""
+        check_mass_ratio(mass_ratio)
+        blade = self.blade(float(x0))
+        damper = params.RollerDamper.from_tuning(blade, mass_ratio, freq_ratio, mu)
+        return params.parameter_values(blade, damper, self.eps if eps is None else eps)
+
+    def vector(
+        self, freq_ratio: float, mu: float, x0: float, mass_ratio: float, eps: float | None = None
+    ) -> np.ndarray:
+        """The model's parameter vector (manifest order) of one design."""
+        v = self.values(freq_ratio, mu, x0, mass_ratio, eps)
+        return np.array([v[n] for n in self.model.param_names])
+
+    def omega_d(self, freq_ratio: float, x0: float) -> float:
+        """ωd = (ωd/ω0) ω0 (rad/s, eq. 24)."""
+        return freq_ratio * self.blade(float(x0)).omega0
+
+    def Re(self, freq_ratio: float, x0: float) -> float:  # noqa: N802  (the paper's symbol)
+        """Equivalent pendulum length x0 Ω²/ωd² (m, eq. 24)."""
+        blade = self.blade(float(x0))
+        return blade.x0_hub * blade.Omega**2 / self.omega_d(freq_ratio, x0) ** 2
+
+    @functools.cached_property
+    def sigma0(self) -> float:
+        """σ_q of the blade without damper on this load (m): the reference of η, eq. (25)."""
+        from rollersim.integrate import run_rk4  # noqa: PLC0415  (imports the kernel module lazily)
+
+        blade_model = load_model("blade")
+        # The blade alone (m0, k0, c0, Ω) does not depend on where the damper would sit.
+        vals = params.parameter_values(self.blade(45.0), None, None)
+        p = np.array([vals[n] for n in blade_model.param_names])
+        x0 = np.zeros(len(blade_model.state_names))
+        X, _ = run_rk4(blade_model, "", x0, self.load.f0, self.t0, self.dt, p)
+        sigma = float(X[0].std())
+        if not sigma > 0 or not math.isfinite(sigma):
+            raise InputError("the uncontrolled blade's σ_q on this load is 0: η of eq. (25) is undefined")
+        return sigma
+
+    def describe_load(self) -> dict:
+        """The load's description and hash, for outputs."""
+        return {"label": self.load.label, "sha256": load_sha256(self.load), "synthetic": bool(self.load.synthetic)}

@@ -1,0 +1,156 @@
+"""A resumable result store for sweeps: one file per finished task, refusing to mix different sweeps.
+
+Layout of a store folder::
+
+    store.json          what the results are of (model version, kernel, load, grid, ...): `identity`
+    tasks/00042.npz     the results of task 42 (cases 42·T … 42·T + T − 1 in grid order)
+    .lock               held (flock) by the one sweep writing the store
+
+A task file is written to a temporary name and renamed into place (`rollersim.io.atomic_output`), so a
+sweep killed at any instant (SIGKILL included) leaves only whole task files: running it again computes
+exactly the missing tasks. Since every case gives the same bits whichever task, block or worker
+computes it (`rollersim.optimize.kernel`), a resumed sweep equals an uninterrupted one bit for bit.
+
+A store is opened only by a sweep of the same identity; otherwise it is refused with what differs
+(another model derivation, kernel, load, grid, …).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from rollersim.io import atomic_output, atomic_write_text
+from rollersim.validation import UserError
+
+SCHEMA = 1
+KIND = "rollersim-sweep-store"
+#: The per-case result arrays of a task file.
+FIELDS = ("sigma_q", "mean_q", "max_abs_theta", "rotations", "diverged")
+
+
+class StoreError(UserError, ValueError):
+    """A store folder cannot be used for this sweep; the message says why."""
+
+
+def _short(value) -> str:
+    text = json.dumps(value, sort_keys=True)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def differences(old: dict, new: dict, prefix: str = "") -> list[str]:
+    """The fields in which two identities differ, as ``field: old -> new`` lines (nested keys dotted)."""
+    out = []
+    for key in sorted(set(old) | set(new)):
+        name = f"{prefix}{key}"
+        a, b = old.get(key), new.get(key)
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += differences(a, b, name + ".")
+        elif a != b:
+            out.append(f"{name}: {_short(a)} -> {_short(b)}")
+    return out
+
+
+class Store:
+    """An open store (use as a context manager: it holds the store's lock).
+
+    Parameters
+    ----------
+    path : path
+        The store folder; created when missing.
+    identity : dict
+        JSON-serialisable description of the sweep; must equal that of an existing store.
+    n_tasks : int
+        Number of tasks of the sweep.
+    """
+
+    def __init__(self, path: str | os.PathLike, identity: dict, n_tasks: int):
+        self.path = Path(path)
+        self.identity = json.loads(json.dumps(identity, sort_keys=True))  # canonical: as it reads back
+        self.n_tasks = int(n_tasks)
+        self._fd: int | None = None
+
+    def __enter__(self) -> Store:
+        p = self.path
+        if p.exists() and not p.is_dir():
+            raise StoreError(f"store {p} exists and is not a folder; choose another --store")
+        meta = p / "store.json"
+        # A store killed before its store.json holds only what __enter__ creates first.
+        if p.is_dir() and not meta.is_file() and {e.name for e in p.iterdir()} - {"tasks", ".lock"}:
+            raise StoreError(f"{p} is not a rollersim sweep store (no store.json); choose another --store")
+        try:
+            (p / "tasks").mkdir(parents=True, exist_ok=True)
+            self._fd = os.open(p / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise StoreError(f"store {p} cannot be created ({exc.strerror or exc})") from None
+        try:
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(self._fd)
+            self._fd = None
+            raise StoreError(f"store {p} is in use by another sweep; wait for it or choose another --store") from None
+        if meta.is_file():
+            try:
+                old = json.loads(meta.read_text(encoding="utf-8"))
+            except (OSError, ValueError) as exc:
+                self._release()
+                raise StoreError(f"store {p}: store.json is unreadable ({exc})") from None
+            if old.get("kind") != KIND or old.get("schema") != SCHEMA:
+                self._release()
+                raise StoreError(
+                    f"store {p} has schema {old.get('schema')!r} of {old.get('kind')!r}; expected {SCHEMA}"
+                )
+            diff = differences(old.get("identity", {}), self.identity)
+            if old.get("n_tasks") != self.n_tasks:
+                diff.append(f"n_tasks: {old.get('n_tasks')} -> {self.n_tasks}")
+            if diff:
+                self._release()
+                raise StoreError(
+                    f"store {p} holds another sweep's results, refusing to mix them; it differs in "
+                    + "; ".join(diff)
+                    + ". Use another --store, or delete this one to start afresh"
+                )
+        else:
+            record = {"kind": KIND, "schema": SCHEMA, "n_tasks": self.n_tasks, "identity": self.identity}
+            atomic_write_text(meta, json.dumps(record, indent=1, sort_keys=True) + "\n")
+        # A task file a killed sweep was writing is a hidden temporary (`atomic_output`): remove it.
+        for leftover in (p / "tasks").glob(".*.tmp*"):
+            leftover.unlink(missing_ok=True)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._release()
+
+    def _release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+    def task_path(self, i: int) -> Path:
+        """File of task `i`."""
+        return self.path / "tasks" / f"{i:05d}.npz"
+
+    def done(self) -> set[int]:
+        """Indices of the finished tasks (whole files: they are renamed into place)."""
+        out = set()
+        for f in (self.path / "tasks").glob("*.npz"):
+            if f.stem.isdigit() and int(f.stem) < self.n_tasks:
+                out.add(int(f.stem))
+        return out
+
+    def write(self, i: int, results: dict[str, np.ndarray]) -> None:
+        """Store task `i`'s results atomically."""
+        with atomic_output(self.task_path(i)) as tmp, open(tmp, "wb") as f:
+            np.savez(f, **{k: np.asarray(results[k]) for k in FIELDS})
+
+    def read(self, i: int) -> dict[str, np.ndarray] | None:
+        """Task `i`'s results, or None if its file is missing or unreadable (it is then recomputed)."""
+        try:
+            with np.load(self.task_path(i)) as data:
+                return {k: data[k] for k in FIELDS}
+        except (OSError, ValueError, KeyError):
+            return None

@@ -1,0 +1,515 @@
+"""Grid sweeps of the damper design (the paper's Fig. 7): η, σ_q, max|θ| and roller rotations per cell.
+
+A sweep is split into tasks of `TASK_CASES` cases in grid order; each task runs on the batched kernel
+(`rollersim.optimize.kernel`) and its results go to a `rollersim.optimize.store.Store` as soon as it
+finishes, so that a killed sweep resumes where it stopped. Tasks run in a local thread pool (the
+kernel releases the GIL) or on a Dask distributed cluster (``scheduler="tcp://HOST:PORT"``). Each case
+gives the same bits whichever task, lane or worker computes it, so the result does not depend on how
+the sweep was split, interrupted or distributed.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import hashlib
+import itertools
+import math
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rollersim.artefacts import load_model
+from rollersim.optimize import kernel as kmod
+from rollersim.optimize.problem import Problem, check_mass_ratio
+from rollersim.optimize.store import FIELDS, Store
+from rollersim.validation import InputError, UserError
+
+#: Cases per task: 8 blocks of the kernel's 8 lanes (~0.1 s of work at 600 s, dt = 0.01), small enough
+#: for a progress bar and for losing little to a kill, large enough that scheduling costs stay < 1 %.
+TASK_CASES = 64
+#: The scheduler must answer within this time (the issue allows 10 s for the error).
+CONNECT_TIMEOUT_S = 5.0
+DIMS = ("mass_ratio", "x0", "freq_ratio", "mu")
+UNITS = {"mass_ratio": "", "x0": "m", "freq_ratio": "", "mu": ""}
+DESCRIPTIONS = {
+    "mass_ratio": "roller mass over the blade's modal mass, m/m0",
+    "x0": "damper position from the hub centre",
+    "freq_ratio": "roller frequency over the blade's, omega_d/omega0 (eq. 24)",
+    "mu": "rolling-friction coefficient",
+}
+
+
+class SchedulerError(UserError, ConnectionError):
+    """The Dask scheduler cannot be reached or lost the sweep; finished tasks are in the store."""
+
+
+def parse_values(name: str, text: str) -> tuple[float, ...]:
+    """``"a:b:n"`` (n evenly spaced values from a to b), ``"a,b,c"`` or ``"a"``, validated.
+
+    A range needs b > a and n ≥ 2; a list must not repeat values. `name` is the field in messages.
+    """
+    text = str(text).strip()
+    bad = InputError(f"{name} = {text!r} is not START:STOP:N or a comma-separated list of numbers")
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise InputError(f"{name} = {text!r}: a range is START:STOP:N, e.g. 0.85:1.05:41")
+        try:
+            lo, hi, n = float(parts[0]), float(parts[1]), int(parts[2])
+        except ValueError:
+            raise bad from None
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise InputError(f"{name} = {text!r}: the bounds must be finite")
+        if n < 2:
+            raise InputError(f"{name} = {text!r} has {n} point(s); a range needs at least 2")
+        if not hi > lo:
+            raise InputError(f"{name} = {text!r} runs backwards or is empty: STOP must exceed START")
+        return tuple(float(v) for v in np.linspace(lo, hi, n))
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise bad from None
+    if not all(math.isfinite(v) for v in values):
+        raise InputError(f"{name} = {text!r}: values must be finite")
+    if len(set(values)) != len(values):
+        raise InputError(f"{name} = {text!r} repeats a value")
+    return values
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The sweep's design grid; cases run in C order over (mass_ratio, x0, freq_ratio, mu)."""
+
+    mass_ratio: tuple[float, ...]
+    x0: tuple[float, ...]
+    freq_ratio: tuple[float, ...]
+    mu: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        for name in DIMS:
+            values = tuple(float(v) for v in getattr(self, name))
+            if not values:
+                raise InputError(f"{name} needs at least one value")
+            object.__setattr__(self, name, values)
+        for v in self.mass_ratio:
+            check_mass_ratio(v)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Grid shape in `DIMS` order."""
+        return tuple(len(getattr(self, d)) for d in DIMS)
+
+    @property
+    def n_cases(self) -> int:
+        """Number of cases."""
+        return math.prod(self.shape)
+
+    def cases(self) -> np.ndarray:
+        """(n_cases, 4) design values in `DIMS` order."""
+        mesh = np.meshgrid(*(np.array(getattr(self, d)) for d in DIMS), indexing="ij")
+        return np.stack([m.ravel() for m in mesh], axis=1)
+
+    def as_dict(self) -> dict[str, list[float]]:
+        """The coordinates, for the store's identity."""
+        return {d: list(getattr(self, d)) for d in DIMS}
+
+
+def paper_grid(mass_ratio: Sequence[float] = (0.01, 0.02, 0.03, 0.04), x0: float = 45.0) -> Grid:
+    """Fig. 7's grid: ωd/ω0 0.85–1.05 × μ 0–0.08, 41 × 41, for each mass ratio."""
+    return Grid(tuple(mass_ratio), (x0,), parse_values("freq_ratio", "0.85:1.05:41"), parse_values("mu", "0:0.08:41"))
+
+
+def parameter_matrix(problem: Problem, cases: np.ndarray) -> np.ndarray:
+    """Model parameters (n_params, n) of design rows (mass_ratio, x0, freq_ratio, mu).
+
+    μ enters no other parameter (`RollerDamper.from_tuning`), so each (m/m0, x0, ωd/ω0) is built and
+    validated once and μ set per case (each value validated): 164 builds instead of 6 724 for Fig. 7.
+    """
+    i_mu = problem.model.param_names.index("mu")
+    out = np.empty((len(problem.model.param_names), cases.shape[0]))
+    base: dict[tuple[float, float, float], np.ndarray] = {}
+    for mu in np.unique(cases[:, 3]):
+        problem.vector(cases[0, 2], float(mu), cases[0, 1], cases[0, 0])  # validates μ with the rest
+    for j, (mr, x0, fr, mu) in enumerate(cases):
+        key = (mr, x0, fr)
+        if key not in base:
+            base[key] = problem.vector(fr, float(mu), x0, mr)
+        out[:, j] = base[key]
+        out[i_mu, j] = mu
+    return out
+
+
+def kernel_identity(problem: Problem) -> dict:
+    """What determines the bits of a sweep's results besides its inputs: the kernel's source and build."""
+    model = problem.model
+    kern = kmod.compiled(model, problem.variant)
+    if kern is None:
+        return {"backend": "vm"}
+    text = kern.source.text
+    return {
+        "backend": "compiled",
+        "source_sha256": hashlib.sha256(text.encode()).hexdigest(),
+        "isa": list(kmod.isa_flags()),
+    }
+
+
+def run_task(model_name: str, variant: str, F: np.ndarray, t0: float, dt: float, P: np.ndarray) -> dict:
+    """Run one task's cases (a Dask or thread-pool job); returns the `FIELDS` arrays and the kernel identity."""
+    model = load_model(model_name)
+    kern = kmod.compiled(model, variant)
+    if kern is not None:
+        r = kern.run(F, t0, dt, P)
+        ident = {
+            "backend": "compiled",
+            "source_sha256": hashlib.sha256(kern.source.text.encode()).hexdigest(),
+            "isa": list(kmod.isa_flags()),
+        }
+    else:
+        r = vm_run(model, variant, F, t0, dt, P)
+        ident = {"backend": "vm"}
+    out = {k: np.asarray(getattr(r, k)) for k in FIELDS}
+    out["kernel"] = ident
+    return out
+
+
+def trajectory_stats(q: np.ndarray, theta: np.ndarray) -> dict[str, float]:
+    """The kernel's statistics from a trajectory, in numpy: σ_q, mean q, max|θ|, rotations over the top.
+
+    A rotation is a passage of θ through an odd multiple of π (the top of the track, θ = 0 being the
+    bottom): one full turn of the roller relative to the blade.
+    """
+    wind = np.round(theta / (2 * math.pi))
+    # The kernel follows θ window by window; at dt = 0.01 s θ moves far less than 2π per step.
+    return {
+        "sigma_q": float(q.std()),
+        "mean_q": float(q.mean()),
+        "max_abs_theta": float(np.max(np.abs(theta))),
+        "rotations": float(np.sum(np.abs(np.diff(wind)))),
+    }
+
+
+def vm_run(model, variant: str, F: np.ndarray, t0: float, dt: float, P: np.ndarray) -> kmod.KernelRun:
+    """The kernel's results by CasADi's VM, one case at a time: the fallback when no C compiler works."""
+    from rollersim.integrate import run_rk4  # noqa: PLC0415
+
+    stats = {k: [] for k in ("sigma_q", "mean_q", "max_abs_theta", "rotations")}
+    diverged = []
+    for j in range(P.shape[1]):
+        try:
+            X, _ = run_rk4(model, variant, np.zeros(len(model.state_names)), F, t0, dt, P[:, j], backend="vm")
+        except FloatingPointError:
+            diverged.append(True)
+            for v in stats.values():
+                v.append(math.nan)
+            continue
+        diverged.append(False)
+        for k, v in trajectory_stats(X[0], X[1]).items():
+            stats[k].append(v)
+    return kmod.KernelRun(**{k: np.array(v) for k, v in stats.items()}, diverged=np.array(diverged))
+
+
+def _tasks(n_cases: int) -> list[slice]:
+    return [slice(i, min(i + TASK_CASES, n_cases)) for i in range(0, n_cases, TASK_CASES)]
+
+
+def identity(problem: Problem, grid: Grid) -> dict:
+    """Everything a sweep's results depend on, for `rollersim.optimize.store.Store`."""
+    m = problem.model.manifest
+    load = problem.load
+    return {
+        "model": {
+            "name": problem.model.name,
+            "derivation_sha256": m["derivation"]["sha256"],
+            "artefacts": m["artefacts"],
+        },
+        "kernel": kernel_identity(problem),
+        "load": problem.describe_load() | {"t0": float(load.t[0]), "dt": problem.dt, "n_samples": int(load.t.size)},
+        "grid": grid.as_dict(),
+        "blade": {"preset": problem.preset, "x0_origin": problem.x0_origin},
+        "friction": {"law": problem.friction, "eps": problem.eps},
+        "task_cases": TASK_CASES,
+    }
+
+
+@dataclass
+class SweepResult:
+    """A sweep's results and how it went.
+
+    Attributes
+    ----------
+    dataset : xarray.Dataset or None
+        The results (None when the sweep was stopped before its last task).
+    n_tasks, reused, computed : int
+        Tasks of the sweep, found finished in the store, computed by this call.
+    wall_s : float
+        Wall time of this call (s).
+    """
+
+    dataset: object
+    n_tasks: int
+    reused: int
+    computed: int
+    wall_s: float
+
+
+def _check_stability(problem: Problem, grid: Grid) -> None:
+    """`rollersim.simulate.check_time_step` (RK4 stability and accuracy) at the grid's corners.
+
+    The eigenvalues of the model at rest grow monotonically with ωd/ω0, m/m0 and (smooth friction) μ,
+    so the corners bound every cell; 16 checks instead of one per case.
+    """
+    from rollersim.simulate import check_time_step  # noqa: PLC0415
+
+    for mr, x0, fr, mu in itertools.product(
+        *({min(v), max(v)} for v in (grid.mass_ratio, grid.x0, grid.freq_ratio, grid.mu))
+    ):
+        try:
+            check_time_step(problem.model, problem.vector(fr, mu, x0, mr), problem.dt, problem.variant)
+        except InputError as exc:
+            raise InputError(
+                f"case m/m0 = {mr:g}, x0 = {x0:g} m, omega_d/omega0 = {fr:g}, mu = {mu:g}: {exc}"
+            ) from None
+
+
+def sweep(
+    problem: Problem,
+    grid: Grid,
+    store: str | os.PathLike | None = None,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+    stop_after: int | None = None,
+    on_task: Callable[[int], None] | None = None,
+) -> SweepResult:
+    """Run (or resume) a sweep into `store` and return its results as an `xarray.Dataset`.
+
+    Parameters
+    ----------
+    problem : Problem
+        Blade preset, load and friction law.
+    grid : Grid
+        The design grid.
+    store : path, optional
+        The result store (created, or resumed when it holds this same sweep; refused otherwise).
+        Default: a temporary one, deleted afterwards (nothing to resume).
+    scheduler : str, optional
+        ``tcp://HOST:PORT`` of a Dask distributed scheduler; default: a local thread pool.
+    workers : int, optional
+        Threads of the local pool (default: the CPU count).
+    progress : bool
+        Show a progress bar with ETA on stderr.
+    stop_after : int, optional
+        Compute at most this many tasks, then return None (for tests and staged runs).
+    on_task : callable, optional
+        Called with each task index once its results are stored.
+
+    Returns
+    -------
+    SweepResult
+        Its dataset has dims (mass_ratio, x0, freq_ratio, mu): ``eta`` (eq. 25), ``sigma_q`` (m),
+        ``theta_max`` (rad), ``rotations``, ``diverged``; attributes say what it was computed on.
+    """
+    if store is None:
+        with tempfile.TemporaryDirectory(prefix="rollersim-sweep-") as tmp:
+            return sweep(
+                problem, grid, Path(tmp) / "store", scheduler=scheduler, workers=workers, progress=progress,
+                stop_after=stop_after, on_task=on_task,
+            )  # fmt: skip
+    t_start = time.perf_counter()
+    cases = grid.cases()
+    _check_stability(problem, grid)
+    P = parameter_matrix(problem, cases)
+    tasks = _tasks(grid.n_cases)
+    ident = identity(problem, grid)
+    F = np.ascontiguousarray(problem.load.f0)
+    computed = 0
+    with Store(store, ident, len(tasks)) as st:
+        done = st.done()
+        todo = [i for i in range(len(tasks)) if i not in done]
+        if stop_after is not None:
+            todo = todo[:stop_after]
+        bar = _bar(progress, grid.n_cases, sum(tasks[i].stop - tasks[i].start for i in done))
+        jobs = [(i, np.ascontiguousarray(P[:, tasks[i]])) for i in todo]
+        args = (problem.model.name, problem.variant, problem.t0, problem.dt)
+        runner = _dask_results if scheduler else _local_results
+        try:
+            for i, res in runner(jobs, F, args, scheduler=scheduler, workers=workers):
+                if res.pop("kernel") != ident["kernel"]:
+                    raise SchedulerError(
+                        f"a worker computed task {i} with another kernel build than this sweep's "
+                        f"({ident['kernel']}); run every worker on the same rollersim and CPU type"
+                    )
+                st.write(i, res)
+                computed += 1
+                if bar is not None:
+                    bar.update(tasks[i].stop - tasks[i].start)
+                if on_task is not None:
+                    on_task(i)
+        finally:
+            if bar is not None:
+                bar.close()
+        finished = len(st.done()) == len(tasks)
+        results = _gather(st, tasks, grid.n_cases) if finished else None
+    ds = _dataset(problem, grid, results, ident) if finished else None
+    return SweepResult(ds, len(tasks), len(done), computed, time.perf_counter() - t_start)
+
+
+def _bar(progress: bool, total: int, initial: int):
+    if not progress:
+        return None
+    from tqdm import tqdm  # noqa: PLC0415
+
+    return tqdm(total=total, initial=initial, unit="case", file=sys.stderr, mininterval=0.5, smoothing=0.1)
+
+
+def _local_results(jobs, F, args, *, scheduler=None, workers=None):
+    """Run jobs on a thread pool; yield (task, results) as they finish."""
+    n = workers or os.cpu_count() or 1
+    name, variant, t0, dt = args
+    with concurrent.futures.ThreadPoolExecutor(max_workers=n) as pool:
+        futs = {pool.submit(run_task, name, variant, F, t0, dt, P): i for i, P in jobs}
+        try:
+            for fut in concurrent.futures.as_completed(futs):
+                yield futs[fut], fut.result()
+        finally:
+            for fut in futs:
+                fut.cancel()
+
+
+def _connect(scheduler: str):
+    """A Dask client on `scheduler`, or `SchedulerError` within `CONNECT_TIMEOUT_S`."""
+    try:
+        from distributed import Client  # noqa: PLC0415  (optional extra: rollersim[dask])
+    except ImportError:
+        raise UserError("--scheduler needs Dask distributed: pip install 'rollersim[dask]'") from None
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise SchedulerError(
+            f"cannot reach the Dask scheduler at {scheduler} within {CONNECT_TIMEOUT_S:g} s ({exc}); "
+            "nothing was computed and the store is unchanged: start the scheduler (see README) or drop --scheduler"
+        ) from None
+
+
+def _dask_results(jobs, F, args, *, scheduler=None, workers=None):
+    """Run jobs on a Dask cluster; yield (task, results) as they finish."""
+    from distributed import as_completed  # noqa: PLC0415
+
+    client = _connect(scheduler)
+    name, variant, t0, dt = args
+    try:
+        if not jobs:
+            return
+        F_remote = client.scatter(F, broadcast=True)
+        futs = {client.submit(run_task, name, variant, F_remote, t0, dt, P, pure=False): i for i, P in jobs}
+        try:
+            for fut in as_completed(futs, loop=client.loop):
+                yield futs[fut], fut.result()
+        except (OSError, TimeoutError) as exc:
+            raise SchedulerError(
+                f"the Dask cluster at {scheduler} failed mid-sweep ({exc}); the finished tasks are in the store: "
+                "run the same command again to resume"
+            ) from None
+        finally:
+            client.cancel(list(futs))
+    finally:
+        client.close()
+
+
+def _gather(st: Store, tasks: list[slice], n_cases: int) -> dict[str, np.ndarray]:
+    out = {k: np.empty(n_cases) for k in FIELDS}
+    for i, sl in enumerate(tasks):
+        res = st.read(i)
+        if res is None:
+            raise UserError(f"store {st.path}: {st.task_path(i).name} is unreadable; delete it and run again")
+        for k in FIELDS:
+            out[k][sl] = res[k]
+    return out
+
+
+def _dataset(problem: Problem, grid: Grid, res: dict[str, np.ndarray], ident: dict):
+    import xarray as xr  # noqa: PLC0415
+
+    shape = grid.shape
+    sigma0 = problem.sigma0
+    eta = (sigma0 - res["sigma_q"]) / sigma0  # eq. (25)
+    data = {
+        "eta": (DIMS, eta.reshape(shape), {"units": "", "long_name": "reduction ratio of sigma_q, eq. (25)"}),
+        "sigma_q": (DIMS, res["sigma_q"].reshape(shape), {"units": "m", "long_name": "std of q with the damper"}),
+        "theta_max": (DIMS, res["max_abs_theta"].reshape(shape), {"units": "rad", "long_name": "max |theta|"}),
+        "rotations": (
+            DIMS,
+            res["rotations"].reshape(shape),
+            {"units": "", "long_name": "full roller rotations (passages over the top of the track)"},
+        ),
+        "diverged": (DIMS, res["diverged"].reshape(shape).astype(np.int8), {"long_name": "1: non-finite state"}),
+    }
+    coords = {d: (d, np.array(getattr(grid, d)), {"units": UNITS[d], "long_name": DESCRIPTIONS[d]}) for d in DIMS}
+    load = ident["load"]
+    attrs = {
+        "model": ident["model"]["name"],
+        "derivation_sha256": ident["model"]["derivation_sha256"],
+        "preset": problem.preset,
+        "x0_origin": problem.x0_origin,
+        "friction": problem.friction,
+        "eps": problem.eps,
+        "load_label": load["label"],
+        "load_sha256": load["sha256"],
+        "load_synthetic": int(load["synthetic"]),
+        "dt": problem.dt,
+        "t_end": float(problem.load.t[-1] - problem.load.t[0]),
+        "sigma_q0": sigma0,
+        "backend": ident["kernel"]["backend"],
+    }
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def grid_optimum(ds, mass_ratio: float, x0: float | None = None) -> dict[str, float]:
+    """The grid cell of largest η for one mass ratio (and x0): freq_ratio, mu, eta, theta_max."""
+    sub = ds.sel(mass_ratio=mass_ratio)
+    sub = sub.isel(x0=0) if x0 is None else sub.sel(x0=x0)
+    eta = sub["eta"].values
+    i, j = np.unravel_index(np.nanargmax(eta), eta.shape)
+    return {
+        "freq_ratio": float(sub.freq_ratio[i]),
+        "mu": float(sub.mu[j]),
+        "eta": float(eta[i, j]),
+        "theta_max": float(sub["theta_max"].values[i, j]),
+        "i": int(i),
+        "j": int(j),
+    }
+
+
+def plot_fig7(ds, path) -> None:
+    """Contours of η (%) over (ωd/ω0, μ), one panel per mass ratio and x0, optimum marked (Fig. 7)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415
+    from matplotlib.figure import Figure  # noqa: PLC0415
+
+    panels = [(mr, x0) for mr in ds.mass_ratio.values for x0 in ds.x0.values]
+    ncol = min(2, len(panels))
+    nrow = -(-len(panels) // ncol)
+    fig = Figure(figsize=(5.2 * ncol, 4.2 * nrow), constrained_layout=True)
+    FigureCanvasAgg(fig)
+    for k, (mr, x0) in enumerate(panels):
+        ax = fig.add_subplot(nrow, ncol, k + 1)
+        sub = ds.sel(mass_ratio=mr, x0=x0)
+        eta = 100 * sub["eta"].values.T  # rows: mu, columns: freq_ratio
+        fr, mu = sub.freq_ratio.values, sub.mu.values
+        if len(fr) > 1 and len(mu) > 1:
+            cs = ax.contourf(fr, mu, eta, levels=20, cmap="viridis")
+            ax.contour(fr, mu, eta, levels=cs.levels[::4], colors="k", linewidths=0.4)
+            fig.colorbar(cs, ax=ax, label="η (%)")
+        opt = grid_optimum(ds, float(mr), float(x0))
+        ax.plot(opt["freq_ratio"], opt["mu"], "r+", ms=12, mew=2)
+        ax.set_title(f"m/m0 = {mr:g}, x0 = {x0:g} m: η max {100 * opt['eta']:.2f} %", fontsize=9)
+        ax.set_xlabel("ωd/ω0")
+        ax.set_ylabel("μ")
+    fig.suptitle(f"Reduction ratio η (eq. 25), load: {ds.attrs['load_label']}", fontsize=10)
+    fig.savefig(path, dpi=110)

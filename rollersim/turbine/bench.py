@@ -1,0 +1,186 @@
+"""``rollersim bench turbine``: 600 s of turbine16 (and turbine13) + BEM + control in steady wind.
+
+Figures, each measured in this one run: the wall and CPU time of the compiled time loop alone and of the
+whole run (initialisation, loop, output channels), the real-time factor (simulated over wall seconds; the CPU
+figure is what one unshared core gives), the C compile time of the loop and the output function in a fresh
+cache and their reuse from the cache, the loading of the generated artefacts (the cached derivation), and,
+unless `quick`, the cold derivation of turbine16 by `derive.emit` in a subprocess (SymPy stays out of this
+process).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+#: Simulated time of the benchmark (s), issue 7; the quick variant for smoke tests.
+T_BENCH = 600.0
+T_QUICK = 20.0
+#: The issue's target real-time factor on one core.
+TARGET_RTF = 300.0
+
+_DERIVE_SNIPPET = """
+import sys, time
+t0 = time.perf_counter()
+from derive.emit import emit
+import derive.turbine as T
+for spec in T.models():
+    if spec.name == sys.argv[2]:
+        emit(spec, Path(sys.argv[1]), Path(sys.argv[3]))
+print(time.perf_counter() - t0)
+"""
+
+
+def _loop_time(c, z0: np.ndarray, n_steps: int, dt: float) -> tuple[float, float]:
+    """Wall and CPU time (s) of `n_steps` compiled steps from z0 (the time loop alone)."""
+    from rollersim.turbine.run import CHUNK, _compiled  # noqa: PLC0415
+
+    chunk = _compiled(c, "chunk", "compiled")
+    Z = np.empty((CHUNK + 1, c.nz))
+    Z[0] = z0
+    D = np.ascontiguousarray(c.wind.data(np.zeros(CHUNK + 1)).T)
+    p, dt_arr = np.ascontiguousarray(c.p), np.array([dt])
+    n_chunks = math.ceil(n_steps / CHUNK)
+    wall, cpu = time.perf_counter(), time.process_time()
+    for k in range(n_chunks):
+        T = np.ascontiguousarray((k * CHUNK + np.arange(CHUNK)) * dt)
+        if chunk.cfn is not None:
+            chunk.cfn([Z[0], D, T, dt_arr, p], [Z.ctypes.data + Z.strides[0]])
+        else:
+            Z[1:] = np.asarray(chunk.fn(Z[0], D.T, T[None, :], dt, p)).T
+        Z[0] = Z[-1]
+    return time.perf_counter() - wall, time.process_time() - cpu
+
+
+def _case(name: str, damper, t_sim: float, dt: float, out: Callable[[str], None]) -> dict:
+    from rollersim.turbine import run  # noqa: PLC0415
+
+    c = run.build(15.0, damper=damper)
+    z0 = run.initial_state(c, dt)
+    wall0 = time.perf_counter()
+    run._compiled(c, "chunk", "compiled")
+    run._compiled(c, "observe", "compiled")
+    compile_s = time.perf_counter() - wall0
+    n = round(t_sim / dt)
+    loop_wall, loop_cpu = _loop_time(c, z0, n, dt)
+    wall = time.perf_counter()
+    run.run(c, t_sim, dt=dt, t_settle=0.0)
+    run_wall = time.perf_counter() - wall
+    row = {
+        "model": name,
+        "t_sim": t_sim,
+        "steps": n,
+        "compile_s": compile_s,
+        "loop_wall_s": loop_wall,
+        "loop_cpu_s": loop_cpu,
+        "run_wall_s": run_wall,
+        "rtf_wall": t_sim / loop_wall,
+        "rtf_cpu": t_sim / loop_cpu,
+        "rtf_run": t_sim / run_wall,
+        "us_per_step_cpu": 1e6 * loop_cpu / n,
+    }
+    out(
+        f"{name}: {t_sim:g} s at dt = {dt:g} s ({n} steps): loop {loop_wall:.3f} s wall ({row['rtf_wall']:.0f}x real "
+        f"time), {loop_cpu:.3f} s CPU ({row['rtf_cpu']:.0f}x, {row['us_per_step_cpu']:.1f} us/step); whole run "
+        f"{run_wall:.3f} s ({row['rtf_run']:.0f}x); compile or cache load {compile_s:.2f} s"
+    )
+    return row
+
+
+def _compile_cold(out: Callable[[str], None]) -> float:
+    """Compile the turbine16 loop and output Functions into an empty cache (s)."""
+    from rollersim import params  # noqa: PLC0415
+    from rollersim.turbine import run  # noqa: PLC0415
+
+    old = os.environ.get("ROLLERSIM_CACHE")
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ["ROLLERSIM_CACHE"] = tmp
+        try:
+            blade = params.preset("nrel5mw", x0=45.0, x0_origin="hub")
+            c = run.build(15.0, damper=params.RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031))
+            wall = time.perf_counter()
+            run._compiled(c, "chunk", "compiled")
+            run._compiled(c, "observe", "compiled")
+            seconds = time.perf_counter() - wall
+        finally:
+            if old is None:
+                os.environ.pop("ROLLERSIM_CACHE", None)
+            else:
+                os.environ["ROLLERSIM_CACHE"] = old
+    out(f"C compile of the turbine16 loop and output functions, empty cache: {seconds:.1f} s")
+    return seconds
+
+
+def _derive_cold(model: str, out: Callable[[str], None]) -> float | None:
+    """Cold derivation of `model` (SymPy → CasADi, C, manifest) in a subprocess, into a temporary folder (s)."""
+    from rollersim.artefacts import REPO_ROOT  # noqa: PLC0415
+
+    if not (REPO_ROOT / "derive").is_dir():
+        out("derivation: not timed (no derive/ sources: not a checkout)")
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        proc = subprocess.run(
+            [sys.executable, "-c", _DERIVE_SNIPPET, str(REPO_ROOT), model, tmp],
+            capture_output=True, text=True, check=False, cwd=REPO_ROOT,
+        )  # fmt: skip
+    if proc.returncode != 0:
+        out(f"derivation of {model} failed: {proc.stderr.strip().splitlines()[-1:]}")
+        return None
+    seconds = float(proc.stdout.strip().splitlines()[-1])
+    out(f"derivation of {model}, cold (SymPy, subprocess): {seconds:.1f} s")
+    return seconds
+
+
+def turbine(out: Callable[[str], None] = print, quick: bool = False) -> dict:
+    """Run the turbine benchmark (module docstring); print with `out`, return the figures.
+
+    Parameters
+    ----------
+    out : callable
+        Receives one line per figure.
+    quick : bool
+        20 s instead of 600 s, no cold derivation or cold compile (for tests).
+    """
+    from rollersim import params  # noqa: PLC0415
+    from rollersim.artefacts import load_model  # noqa: PLC0415
+
+    t_sim = T_QUICK if quick else T_BENCH
+    result: dict = {}
+    wall = time.perf_counter()
+    for name in ("turbine13", "turbine16"):
+        load_model(name)
+    result["artefact_load_s"] = time.perf_counter() - wall
+    out(f"generated artefacts loaded and verified (the cached derivation): {result['artefact_load_s']:.2f} s")
+    if not quick:
+        result["compile_cold_s"] = _compile_cold(out)
+    blade = params.preset("nrel5mw", x0=45.0, x0_origin="hub")
+    damper = params.RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031)
+    result["turbine16"] = _case("turbine16", damper, t_sim, 0.01, out)
+    result["turbine13"] = _case("turbine13", None, t_sim, 0.01, out)
+    if not quick:
+        result["derive_cold_s"] = _derive_cold("turbine16", out)
+    rtf = result["turbine16"]["rtf_cpu"]
+    verdict = "meets" if rtf >= TARGET_RTF else "misses"
+    out(
+        f"turbine16 + BEM + control: {rtf:.0f}x real time on one core (CPU time): "
+        f"{verdict} the {TARGET_RTF:.0f}x target"
+    )
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m rollersim.turbine.bench [--quick]``."""
+    argv = sys.argv[1:] if argv is None else argv
+    turbine(quick="--quick" in argv)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

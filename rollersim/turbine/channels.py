@@ -1,0 +1,183 @@
+"""Output channels of a turbine run, named, scaled and defined as OpenFAST's wherever OpenFAST has one.
+
+Every channel is computed inside the compiled output function of `rollersim.turbine.run` from the state of
+the coupled model at a sample (structure, BEM induction, controller, pitch actuator) by `channel_values`:
+this module holds the definitions, run.py supplies the physical quantities they are made of.
+
+OpenFAST definitions followed (ElastoDyn, ServoDyn, AeroDyn output lists; OpenFAST's OutListParameters):
+
+* ``RotSpeed`` [rpm]: rotor speed about the shaft relative to the nacelle (ElastoDyn LSSTipVxa), q̇12.
+* ``GenSpeed`` [rpm]: generator (HSS) speed relative to the nacelle, q̇13.
+* ``Azimuth`` [deg]: blade 1 azimuth, 0 blade 1 up, positive with the rotation (ElastoDyn LSSTipPxa), in [0, 360).
+* ``BldPitch1..3`` [deg]: blade pitch (the actuator's output).
+* ``GenTq`` [kN m]: generator torque on the HSS (ServoDyn GenTq).
+* ``GenPwr`` [kW]: electrical power, GenEff·GenTq·GenSpeed (ServoDyn GenPwr; GenEff = 94.4 % for the
+  NREL 5 MW, `Baseline.generator_efficiency`, which is why its region-3 mechanical power is 5 MW/0.944).
+* ``RotTorq`` [kN m]: low-speed-shaft torque (ElastoDyn LSShftMxa): the drivetrain spring and damper,
+  k_dt (q12 − q13/N) + c_dt (q̇12 − q̇13/N). ``RotPwr`` [kW] = RotTorq·RotSpeed (ElastoDyn RotPwr).
+* ``RotThrust`` [kN]: low-speed-shaft axial force (ElastoDyn LSShftFxa), the force the rotor (blades and
+  hub) puts on the shaft along the shaft axis b1 (downwind): b1·(F_aero + F_gravity − m_rotor a_cm). It
+  includes the rotor weight's component along the tilted shaft (m_rotor g sin(tilt), +94 kN for the NREL
+  5 MW) and the rotor's inertial load; a_cm is the exact acceleration of the rotor's centre of mass.
+* ``RtAeroFxh`` [N], ``RtAeroMxh`` [N m], ``RtAeroPwr`` [W]: aerodynamic thrust along the shaft, torque
+  about it, and aerodynamic power RtAeroMxh·RotSpeed (AeroDyn, hub coordinates).
+* ``OoPDefl1..3``, ``IPDefl1..3`` [m]: out-of-plane and in-plane tip deflection (ElastoDyn TipDxc, TipDyc;
+  coned coordinates: xc downwind, yc = zc × xc). With Φ(tip) = 1 and e_n = xc, e_t = −yc (the edge
+  coordinate is positive in the direction of rotation, yc points against it), OoPDefl = q_f and
+  IPDefl = −q_e.
+* ``TTDspFA``, ``TTDspSS`` [m]: tower-top translation along xt (downwind) and yt (lateral, = X2): q7, q8.
+  ``TTDspRoll``, ``TTDspPtch``, ``TTDspTwst`` [deg]: tower-top rotation about xt (= −q9), yt (= q10) and
+  zt (= q11).
+* ``Wind1VelX`` [m/s]: wind speed along X1 at the rotor apex (InflowWind).
+
+The project's own channels: every state of the model by its manifest name (``qf1`` … ``q13_dot``, with
+dampers ``theta1..3``), and the edgewise modal loads ``f0_1..3`` (N) defined in `F0_DEFINITION`, ``f0``
+(= ``f0_1``, the name `rollersim simulate --load` reads), and their aerodynamic part ``f0aero_1..3`` (N).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+
+RPM = 60 / (2 * math.pi)
+DEG = 180 / math.pi
+
+F0_DEFINITION = """\
+f0_j (N), the edgewise modal load of blade j, is defined as the load that makes the reduced 2-DOF model of
+rollersim simulate (the `blade` model without a damper, `blade_roller` with one; paper eqs. 21-22) reproduce
+exactly the edgewise motion q_e,j(t) of blade j in this run:
+
+    f0_j = (M2 x2_ddot - f2(x2, f0 = 0))[0],   x2 = (q_e,j, theta_j) and their rates from this run,
+
+with the 2-DOF parameters taken from the turbine model itself: m0 = mee, c0 = ce, k0 = ke + Omega0^2 Ge1
+(the elastic and centrifugal stiffness of eq. 15) with Omega0 the run's operating rotor speed, Omega = Omega0,
+and the roller's me, m, Re, a, b, x0, mu.
+It therefore holds every term of blade j's edgewise equation in the 13/16-DOF model that the 2-DOF model does
+not have: the aerodynamic edgewise load (with the aerodynamic damping of the motion as it happened), the
+blade's own gravity (g Se sin psi, 1P), the periodic gravity stiffness (g Ge0 cos psi), the change of the
+centrifugal terms with the actual rotor speed, and the inertial coupling to the tower top, the drivetrain and
+the flap mode. It holds none of the 2-DOF model's own terms (m0 q_ddot, c0 q_dot, (k0 - m0 Omega^2) q and,
+with a roller, the roller's reaction and gravity of eqs. 21-22), which are subtracted by construction: feeding
+f0_j to the 2-DOF model counts each term once. f0aero_j is the aerodynamic part alone (the virtual work of
+the BEM loads on q_e,j, notes section 6.4). Known limit (notes section 9, item 2): a record taken without a
+damper carries the aerodynamic damping of the undamped blade's motion, open loop."""
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One output channel.
+
+    Attributes
+    ----------
+    name, unit : str
+        OpenFAST name and unit where OpenFAST has the channel.
+    description : str
+        What it is, with its OpenFAST definition or the project's.
+    """
+
+    name: str
+    unit: str
+    description: str
+
+
+def channel_list(n_blades: int = 3) -> list[Channel]:
+    """The derived channels, in output order (the states and f0 channels follow, see `channel_values`)."""
+    out = [
+        Channel("Azimuth", "deg", "blade 1 azimuth, 0 up, positive with the rotation (ElastoDyn LSSTipPxa)"),
+        Channel("RotSpeed", "rpm", "rotor speed relative to the nacelle (ElastoDyn LSSTipVxa)"),
+        Channel("GenSpeed", "rpm", "generator speed relative to the nacelle (ElastoDyn HSShftV)"),
+    ]
+    out += [
+        Channel(f"BldPitch{j + 1}", "deg", f"blade {j + 1} pitch angle (ServoDyn/ElastoDyn BldPitch)")
+        for j in range(n_blades)
+    ]
+    out += [
+        Channel("GenTq", "kN m", "generator torque, HSS (ServoDyn GenTq)"),
+        Channel("GenPwr", "kW", "electrical power GenEff GenTq GenSpeed (ServoDyn GenPwr)"),
+        Channel(
+            "RotTorq", "kN m", "low-speed-shaft torque: drivetrain spring and damper (ElastoDyn RotTorq, LSShftMxa)"
+        ),
+        Channel("RotPwr", "kW", "rotor power RotTorq RotSpeed (ElastoDyn RotPwr)"),
+        Channel(
+            "RotThrust",
+            "kN",
+            "low-speed-shaft axial force of the rotor on the shaft, aerodynamic + weight along the tilted shaft "
+            "- rotor inertia (ElastoDyn RotThrust, LSShftFxa)",
+        ),
+        Channel("RtAeroFxh", "N", "aerodynamic rotor thrust along the shaft (AeroDyn RtAeroFxh)"),
+        Channel("RtAeroMxh", "N m", "aerodynamic rotor torque about the shaft (AeroDyn RtAeroMxh)"),
+        Channel("RtAeroPwr", "W", "aerodynamic rotor power RtAeroMxh RotSpeed (AeroDyn RtAeroPwr)"),
+    ]
+    for j in range(n_blades):
+        out.append(
+            Channel(
+                f"OoPDefl{j + 1}", "m", f"blade {j + 1} out-of-plane tip deflection, along xc (ElastoDyn TipDxc{j + 1})"
+            )
+        )
+        out.append(
+            Channel(f"IPDefl{j + 1}", "m", f"blade {j + 1} in-plane tip deflection, along yc (ElastoDyn TipDyc{j + 1})")
+        )
+    out += [
+        Channel("TTDspFA", "m", "tower-top fore-aft displacement along xt (ElastoDyn TTDspFA)"),
+        Channel("TTDspSS", "m", "tower-top side-side displacement along yt (ElastoDyn TTDspSS)"),
+        Channel("TTDspRoll", "deg", "tower-top roll about xt (ElastoDyn TTDspRoll)"),
+        Channel("TTDspPtch", "deg", "tower-top pitch about yt (ElastoDyn TTDspPtch)"),
+        Channel("TTDspTwst", "deg", "tower-top torsion about zt (ElastoDyn TTDspTwst)"),
+        Channel("Wind1VelX", "m/s", "wind speed along X1 at the rotor apex (InflowWind Wind1VelX)"),
+    ]
+    return out
+
+
+def f0_channels(n_blades: int = 3) -> list[Channel]:
+    """The edgewise modal load channels (`F0_DEFINITION`)."""
+    out = [
+        Channel(f"f0_{j + 1}", "N", f"edgewise modal load of blade {j + 1} for the 2-DOF model")
+        for j in range(n_blades)
+    ]
+    out.append(
+        Channel("f0", "N", "f0_1: the edgewise modal load of blade 1, the variable `rollersim simulate --load` reads")
+    )
+    out += [
+        Channel(f"f0aero_{j + 1}", "N", f"aerodynamic part of f0_{j + 1}: virtual work of the BEM loads on qe{j + 1}")
+        for j in range(n_blades)
+    ]
+    return out
+
+
+def channel_values(q: dict) -> list:
+    """The derived channels of `channel_list`, in its order, from the physical quantities `q` (SI, CasADi).
+
+    Parameters
+    ----------
+    q : dict
+        ``psi1`` (rad), ``Omega``, ``omega_gen`` (rad/s), ``pitch`` (3, rad), ``Tg`` (N m), ``efficiency``
+        (-, the controller's GenEff), ``shaft_torque``
+        (N m), ``rotor_thrust``, ``aero_thrust`` (N), ``aero_torque`` (N m), ``qf``, ``qe`` (3 each, m),
+        ``tower`` (q7 … q11: m, m, rad, rad, rad), ``hub_wind`` (m/s).
+    """
+    two_pi = 2 * math.pi
+    psi = q["psi1"]
+    out = [
+        DEG * (psi - two_pi * ca.floor(psi / two_pi)),
+        RPM * q["Omega"],
+        RPM * q["omega_gen"],
+    ]
+    out += [DEG * q["pitch"][j] for j in range(q["pitch"].numel())]
+    out += [
+        q["Tg"] / 1e3,
+        q["efficiency"] * q["Tg"] * q["omega_gen"] / 1e3,
+        q["shaft_torque"] / 1e3,
+        q["shaft_torque"] * q["Omega"] / 1e3,
+        q["rotor_thrust"] / 1e3,
+        q["aero_thrust"],
+        q["aero_torque"],
+        q["aero_torque"] * q["Omega"],
+    ]
+    for j in range(q["qf"].numel()):
+        out += [q["qf"][j], -q["qe"][j]]
+    tw = q["tower"]
+    out += [tw[0], tw[1], -DEG * tw[2], DEG * tw[3], DEG * tw[4], q["hub_wind"]]
+    return out

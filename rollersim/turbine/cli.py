@@ -1,0 +1,140 @@
+"""``rollersim turbine``: a coupled run to NetCDF (``rollersim validate turbine`` is a section of `rollersim.cli`).
+
+`register(subparsers)` adds the subcommand with ``set_defaults(run=callable(args) -> int)``, the convention of
+`rollersim.cli`.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+#: Global NetCDF attribute that marks a file as written by `rollersim turbine` (and so replaceable by it).
+COMMAND_ATTR = "rollersim_command"
+
+
+def _written_by_turbine(path: Path) -> bool:
+    """True when `path` is a NetCDF file that `rollersim turbine` wrote (its global attribute says so)."""
+    import xarray as xr  # noqa: PLC0415
+
+    try:
+        with xr.open_dataset(path, engine="scipy", decode_times=False) as ds:
+            return ds.attrs.get(COMMAND_ATTR) == "turbine"
+    except (OSError, ValueError, TypeError):
+        return False
+
+
+def _wind(args: argparse.Namespace):
+    from rollersim.validation import InputError, check_range  # noqa: PLC0415
+
+    check_range("--V0", args.V0, 0, lo_open=True, unit="m/s")
+    if args.wind == "steady":
+        if args.ti is not None or args.seed is not None:
+            raise InputError("--ti and --seed apply only to --wind turbulent")
+        return args.V0
+    from rollersim.wind import Turbulence  # noqa: PLC0415
+
+    check_range("--t", args.t, 0, lo_open=True, unit="s")
+    return Turbulence(
+        V0=args.V0,
+        I=0.12 if args.ti is None else args.ti,
+        duration=args.t_settle + args.t + 1.0,
+        seed=0 if args.seed is None else args.seed,
+    )
+
+
+def _damper(args: argparse.Namespace):
+    if not args.damper:
+        return None
+    from rollersim import params  # noqa: PLC0415
+
+    blade = params.preset("nrel5mw", x0=args.x0, x0_origin="hub")
+    return params.RollerDamper.from_tuning(blade, args.mass_ratio, args.freq_ratio, args.mu)
+
+
+def _turbine(args: argparse.Namespace) -> int:
+    from rollersim.cli import _progress  # noqa: PLC0415
+    from rollersim.outputs import output_file  # noqa: PLC0415
+    from rollersim.turbine import run  # noqa: PLC0415
+    from rollersim.validation import check_range  # noqa: PLC0415
+
+    check_range("--t", args.t, 0, lo_open=True, unit="s")
+    check_range("--dt", args.dt, 0, lo_open=True, unit="s")
+    check_range("--t-settle", args.t_settle, 0, unit="s")
+    wind = _wind(args)
+    structure = aero = None
+    if args.deck is not None:
+        structure, aero = _deck(args.deck)
+    damper = _damper(args)
+    n_samples = args.t / (args.dt_out or args.dt) + 1
+    with output_file(args.out, expected_bytes=int(8 * 120 * n_samples), replaceable=_written_by_turbine) as staged:
+        result = run.turbine(
+            wind,
+            args.t,
+            dt=args.dt,
+            t_settle=args.t_settle,
+            dt_out=args.dt_out,
+            turbine=structure,
+            aero=aero,
+            damper=damper,
+            x0=args.x0,
+            friction=args.friction,
+            backend=args.backend,
+            progress=_progress("turbine"),
+        )
+        ds = result.to_xarray()
+        ds.attrs[COMMAND_ATTR] = "turbine"
+        ds.to_netcdf(staged, engine="scipy")
+    a = result.attrs
+    print(
+        f"{a['model']}: {a['wind']}, region {a['region']}, trim {a['trim_rotor_speed_rpm']:.3f} rpm, "
+        f"pitch {a['trim_pitch_deg']:.3f} deg  [{a['backend']}]"
+    )
+    for name in ("RotSpeed", "BldPitch1", "GenPwr", "RotThrust", "OoPDefl1", "TTDspFA", "f0_1"):
+        v = result[name]
+        print(
+            f"  {name:>10} [{result.units[name]}]: mean {v.mean():.5g}, std {v.std():.4g}, "
+            f"min {v.min():.5g}, max {v.max():.5g}"
+        )
+    print(f"wrote {args.out} ({len(result.t)} samples, t = {result.t[0]:g} … {result.t[-1]:g} s)")
+    return 0
+
+
+def _deck(fst: Path):
+    """Structure and aerodynamic blade of an OpenFAST deck (.fst → ElastoDyn, AeroDyn files)."""
+    from rollersim.turbine.airfoils import aero_from_openfast  # noqa: PLC0415
+    from rollersim.turbine.deck import read_fst  # noqa: PLC0415
+    from rollersim.turbine.structure import TurbineStructure  # noqa: PLC0415
+    from rollersim.validation import InputError  # noqa: PLC0415
+
+    files = read_fst(fst)
+    if files["AeroFile"] is None:
+        raise InputError(f"{fst}: AeroFile is unused; the turbine run needs the AeroDyn 15 input file")
+    structure = TurbineStructure.from_openfast(fst)
+    aero = aero_from_openfast(files["AeroFile"], files["EDFile"], source=f"OpenFAST deck {Path(fst).name}")
+    return structure, aero
+
+
+def register(subparsers) -> None:
+    """Add ``turbine`` to the `rollersim` command's subparsers."""
+    s = subparsers.add_parser("turbine", help="coupled turbine run (structure, BEM, control) to a NetCDF time series")
+    s.add_argument("--wind", choices=("steady", "turbulent"), default="steady", help="wind field")
+    s.add_argument("--V0", type=float, default=15.0, help="mean wind speed (m/s)")
+    s.add_argument(
+        "--ti", type=float, default=None, help="turbulence intensity (-), with --wind turbulent (default 0.12)"
+    )
+    s.add_argument("--seed", type=int, default=None, help="turbulence seed, with --wind turbulent (default 0)")
+    s.add_argument("--t", type=float, default=200.0, help="length of the record (s), after --t-settle")
+    s.add_argument("--t-settle", type=float, default=30.0, help="start-up time simulated first and discarded (s)")
+    s.add_argument("--dt", type=float, default=0.01, help="RK4 time step (s)")
+    s.add_argument("--dt-out", type=float, default=None, help="output interval (s), a multiple of --dt")
+    s.add_argument("--deck", type=Path, default=None, help="OpenFAST .fst deck (default: the shipped NREL 5 MW)")
+    s.add_argument("--damper", action="store_true", help="a roller damper in each blade (turbine16)")
+    s.add_argument("--mass-ratio", type=float, default=0.02, help="roller m/m0 (-), with --damper")
+    s.add_argument("--freq-ratio", type=float, default=0.952, help="roller omega_d/omega0 (-), with --damper")
+    s.add_argument("--mu", type=float, default=0.031, help="rolling-friction coefficient (-), with --damper")
+    s.add_argument("--x0", type=float, default=45.0, help="roller radius from the rotor apex (m), with --damper")
+    s.add_argument("--friction", choices=("sign", "smooth"), default="sign", help="roller friction law")
+    s.add_argument("--backend", choices=("compiled", "vm"), default="compiled")
+    s.add_argument("--out", default="run.nc", help="NetCDF file to write")
+    s.set_defaults(run=_turbine)

@@ -1,0 +1,503 @@
+"""Reading OpenFAST decks: the .fst names the ElastoDyn main file, which names the blade and tower files.
+
+Who reads what:
+
+* Blade and tower files (ElastoDyn v1.00 format): NREL's openfast-io 5.0 readers
+  (`openfast_io.FAST_reader.InputReader_OpenFAST.read_ElastoDynBlade` / `read_ElastoDynTower`). They read by
+  line position, as ElastoDyn itself does, and do not check names, units or ranges. So each file is also
+  read by the project's name-based parser (`rollersim.blade_data.parse_elastodyn_blade`,
+  `parse_elastodyn_tower` here), which reports a bad value with its file, line and allowed range, and the
+  two readings must agree value for value: a file whose layout differs from the template openfast-io
+  assumes (say an extra PitchAxis column, which openfast-io would read as StrcTwst) is refused with the
+  first field on which they differ, rather than read wrongly.
+* The .fst and the ElastoDyn main file: the project's own parser. openfast-io 5.0's `read_MainInput` and
+  `read_ElastoDyn` stop on the OpenFAST 4 files (``invalid literal for int()``: lines were added and
+  moved), which `tests/turbine/test_deck.py` checks, so that the day they read them is noticed.
+
+The model has three identical blades, no tip-brake masses, the hub mass at the apex and no lateral
+nacelle offset: an ElastoDyn input outside that is refused with the keyword and the allowed value.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+from openfast_io.FAST_reader import InputReader_OpenFAST
+
+from rollersim.blade_data import (
+    NREL5MW_BLADE_FILE,
+    NREL5MW_ELASTODYN_FILE,
+    BladeStructure,
+    _keyword,
+    _keyword_index,
+    _numeric_count,
+    _read_lines,
+    _span_fraction_problem,
+    _Spec,
+    _where,
+    parse_elastodyn_blade,
+)
+from rollersim.blade_data import NREL5MW_SOURCE as NREL5MW_BLADE_SOURCE
+from rollersim.turbine.structure import NREL5MW_SOURCE, TurbineStructure
+from rollersim.turbine.tower import TowerStructure
+from rollersim.validation import InputError
+
+NREL5MW_FST_FILE = "NREL-5MW.fst"
+NREL5MW_TOWER_FILE = "NRELOffshrBsline5MW_Onshore_ElastoDyn_Tower.dat"
+NREL5MW_TOWER_SOURCE = (
+    "NREL 5 MW reference tower: Jonkman, Butterfield, Musial, Scott (2009), Definition of a 5-MW Reference Wind "
+    "Turbine for Offshore System Development, NREL/TP-500-38060. Distributed properties, damping and mode "
+    "shapes: NRELOffshrBsline5MW_Onshore_ElastoDyn_Tower.dat, TowerHt and TowerBsHt: "
+    "NRELOffshrBsline5MW_Onshore_ElastoDyn.dat (both NREL/ROSCO commit fc11f43984876559c8b355e5070dd8147c4225da, "
+    "Examples/Test_Cases/NREL-5MW/). Parsed by rollersim.turbine.deck.nrel5mw_from_openfast."
+)
+
+_POSITIVE = {"lo": 0.0, "lo_open": True}
+_NONNEG = {"lo": 0.0}
+_QUOTED = re.compile(r'^\s*"([^"]*)"\s+(\S+)')
+
+# ElastoDyn main-file keywords: spec (range as the model needs it) and, for a restricted value, the reason.
+_MAIN = {
+    "NumBl": (_Spec("NumBl", 3.0, 3.0), "the model has three blades"),
+    "TipRad": (_Spec("TipRad", **_POSITIVE, unit="m"), None),
+    "HubRad": (_Spec("HubRad", **_NONNEG, unit="m"), None),
+    "PreCone(1)": (_Spec("PreCone(1)", -45.0, 45.0, unit="deg"), None),
+    "HubCM": (_Spec("HubCM", 0.0, 0.0, unit="m"), "the model has the hub mass at the rotor apex"),
+    "OverHang": (_Spec("OverHang", unit="m"), None),
+    "ShftTilt": (_Spec("ShftTilt", -45.0, 45.0, unit="deg"), None),
+    "NacCMxn": (_Spec("NacCMxn", unit="m"), None),
+    "NacCMyn": (_Spec("NacCMyn", 0.0, 0.0, unit="m"), "the model has no lateral nacelle offset"),
+    "NacCMzn": (_Spec("NacCMzn", unit="m"), None),
+    "Twr2Shft": (_Spec("Twr2Shft", unit="m"), None),
+    "TowerHt": (_Spec("TowerHt", unit="m"), None),
+    "TowerBsHt": (_Spec("TowerBsHt", unit="m"), None),
+    "HubMass": (_Spec("HubMass", **_NONNEG, unit="kg"), None),
+    "HubIner": (_Spec("HubIner", **_NONNEG, unit="kg m^2"), None),
+    "GenIner": (_Spec("GenIner", **_NONNEG, unit="kg m^2"), None),
+    "NacMass": (_Spec("NacMass", **_NONNEG, unit="kg"), None),
+    "NacYIner": (_Spec("NacYIner", **_NONNEG, unit="kg m^2"), None),
+    "YawBrMass": (_Spec("YawBrMass", **_NONNEG, unit="kg"), None),
+    "GBoxEff": (_Spec("GBoxEff", 100.0, 100.0, unit="%"), "the model's gearbox is lossless"),
+    "GBRatio": (_Spec("GBRatio", **_POSITIVE), None),
+    "DTTorSpr": (_Spec("DTTorSpr", **_POSITIVE, unit="N m/rad"), None),
+    "DTTorDmp": (_Spec("DTTorDmp", **_NONNEG, unit="N m s/rad"), None),
+    **{
+        f"TipMass({k})": (_Spec(f"TipMass({k})", 0.0, 0.0, unit="kg"), "tip-brake masses are not in the model")
+        for k in (1, 2, 3)
+    },
+}
+_FST_GRAVITY = _Spec("Gravity", **_NONNEG, unit="m/s^2")
+_FST_COMP_ELAST = _Spec("CompElast", 1.0, 1.0)
+_BLADE_FLAP_DAMPING = _Spec("BldFlDmp(1)", 0.0, 100.0, hi_open=True, unit="%")
+_BLADE_TUNERS = tuple(_Spec(f"FlStTunr({k})", 1.0, 1.0) for k in (1, 2))
+
+_TOWER_COLUMNS = {
+    "htfract": _Spec("HtFract", 0.0, 1.0),
+    "tmassden": _Spec("TMassDen", **_POSITIVE, unit="kg/m"),
+    "twfastif": _Spec("TwFAStif", **_POSITIVE, unit="N m^2"),
+    "twssstif": _Spec("TwSSStif", **_POSITIVE, unit="N m^2"),
+}
+_TOWER_COUNT = _Spec("NTwInpSt", 2.0)
+_TOWER_DAMPING = {name: _Spec(name, 0.0, 100.0, hi_open=True, unit="%") for name in ("TwrFADmp(1)", "TwrSSDmp(1)")}
+_TOWER_TUNERS = tuple(_Spec(name, 1.0, 1.0) for name in ("FAStTunr(1)", "FAStTunr(2)", "SSStTunr(1)", "SSStTunr(2)"))
+_TOWER_ADJUST = {name: _Spec(name, **_POSITIVE) for name in ("AdjTwMa", "AdjFASt", "AdjSSSt")}
+_TOWER_MODES = {
+    "fa_mode_coeffs": tuple(_Spec(f"TwFAM1Sh({k})") for k in range(2, 7)),
+    "ss_mode_coeffs": tuple(_Spec(f"TwSSM1Sh({k})") for k in range(2, 7)),
+}
+_TUNER_REASON = "modal stiffness tuners are not used: the modes come from the project's own analysis"
+
+
+def _checked(path: Path, index: dict, spec: _Spec, reason: str | None = None) -> tuple[float, int]:
+    """`_keyword` with the reason for a restricted range added to the message."""
+    try:
+        return _keyword(path, index, spec)
+    except InputError as err:
+        raise InputError(f"{err} ({reason})" if reason else str(err)) from None
+
+
+def _file_keyword(path: Path, lines: list[str], name: str, required: bool = True) -> Path | None:
+    """The file named by a quoted-string keyword (e.g. EDFile), resolved against `path`'s folder.
+
+    A `required` file must exist. Returns None for "unused" (or an absent keyword when not `required`);
+    an optional file is returned as named, without checking that it exists (the reference deck names an
+    InflowWind file that it does not include).
+    """
+    hits = []
+    for number, text in enumerate(lines, start=1):
+        match = _QUOTED.match(text)
+        if match and match.group(2).lower() == name.lower():
+            hits.append((number, match.group(1)))
+    if not hits:
+        if not required:
+            return None
+        raise InputError(f"{path}: keyword {name} not found; expected a line '\"file name\"  {name}  - description'")
+    if len(hits) > 1:
+        raise InputError(
+            f"{path}, lines {', '.join(str(n) for n, _ in hits)}: keyword {name} appears {len(hits)} times"
+        )
+    number, value = hits[0]
+    if value.strip().lower() == "unused":
+        if required:
+            raise InputError(f'{_where(path, number)}: {name} = "unused"; a file name is required')
+        return None
+    target = path.parent / value.strip()
+    if required and not target.is_file():
+        raise InputError(f"{_where(path, number)}: {name} names {target}, which is not a file")
+    return target
+
+
+def read_fst(path) -> dict:
+    """Read what rollersim needs from an OpenFAST primary input file (.fst).
+
+    Returns
+    -------
+    dict
+        ``Gravity`` (m/s²); ``EDFile`` (path of the ElastoDyn main file, which exists); ``AeroFile``,
+        ``ServoFile`` and ``InflowFile`` (paths as named, not checked, or None where "unused").
+
+    Raises
+    ------
+    InputError
+        Missing file or keyword, CompElast other than 1 (BeamDyn blades are not read), bad Gravity; the
+        message names the file and the line.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such OpenFAST input file (.fst)")
+    lines = _read_lines(path)
+    index = _keyword_index(lines)
+    _checked(path, index, _FST_COMP_ELAST, "1 = ElastoDyn; BeamDyn blades are not read")
+    gravity, _ = _keyword(path, index, _FST_GRAVITY)
+    return {
+        "Gravity": gravity,
+        "EDFile": _file_keyword(path, lines, "EDFile"),
+        **{name: _file_keyword(path, lines, name, required=False) for name in ("AeroFile", "ServoFile", "InflowFile")},
+    }
+
+
+def read_elastodyn_main(path) -> dict:
+    """Read the ElastoDyn main file (own parser: openfast-io 5.0 cannot read the OpenFAST 4 layout).
+
+    Returns
+    -------
+    dict
+        Every keyword of the module's ``_MAIN`` table by its ElastoDyn name (units as in ElastoDyn: m, kg,
+        kg m², deg, %), plus ``BldFile`` and ``TwrFile`` (resolved paths).
+
+    Raises
+    ------
+    InputError
+        Missing, repeated, non-numeric or out-of-range keyword (with the reason for a restricted one), blades
+        that differ (PreCone(k), BldFile(k)), TipRad not above HubRad, TowerHt not above TowerBsHt.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such ElastoDyn input file")
+    lines = _read_lines(path)
+    index = _keyword_index(lines)
+    out: dict = {}
+    for name, (spec, reason) in _MAIN.items():
+        out[name], _ = _checked(path, index, spec, reason)
+    for k in (2, 3):
+        cone, line = _keyword(path, index, _Spec(f"PreCone({k})", unit="deg"))
+        if cone != out["PreCone(1)"]:
+            raise InputError(
+                f"{_where(path, line)}: PreCone({k}) = {cone:g} deg differs from PreCone(1) = "
+                f"{out['PreCone(1)']:g} deg; the model has three identical blades"
+            )
+    _, tip_line = _keyword(path, index, _MAIN["TipRad"][0])
+    _Spec("TipRad", out["HubRad"], lo_open=True, unit="m").check(
+        out["TipRad"], _where(path, tip_line) + " (above HubRad)"
+    )
+    _, top_line = _keyword(path, index, _MAIN["TowerHt"][0])
+    _Spec("TowerHt", out["TowerBsHt"], lo_open=True, unit="m").check(
+        out["TowerHt"], _where(path, top_line) + " (above TowerBsHt)"
+    )
+    blades = [_file_keyword(path, lines, f"BldFile({k})") for k in (1, 2, 3)]
+    if any(b.resolve() != blades[0].resolve() for b in blades[1:]):
+        raise InputError(
+            f"{path}: BldFile(1..3) name different files ({', '.join(b.name for b in blades)}); the model has three "
+            "identical blades, so all three must name one file"
+        )
+    out["BldFile"] = blades[0]
+    out["TwrFile"] = _file_keyword(path, lines, "TwrFile")
+    return out
+
+
+def _openfast_io(method: str, path: Path, key: str) -> dict:
+    """Run one openfast-io reader on `path` and return its dict of values."""
+    reader = InputReader_OpenFAST()
+    try:
+        getattr(reader, method)(str(path))
+    except (ValueError, IndexError, TypeError) as err:
+        raise InputError(
+            f"{path}: openfast-io's {method} cannot read this file ({type(err).__name__}: {err}), although its "
+            "keywords and table are valid: its layout differs from the ElastoDyn v1.00 template"
+        ) from None
+    data = reader.fst_vt[key]
+    return data[0] if isinstance(data, list) else data
+
+
+def _agree(path: Path, field: str, ours, theirs, scale=1.0) -> np.ndarray:
+    """Require openfast-io's positional reading (times `scale`) to equal the name-based one; return it.
+
+    openfast-io keeps a token it cannot convert as a string, so a non-number there is a disagreement too.
+    """
+    a = np.atleast_1d(np.asarray(ours, dtype=float))
+    try:
+        b = np.atleast_1d(np.asarray(theirs, dtype=float) * float(scale))
+    except (TypeError, ValueError):
+        b = None
+    if b is not None and a.shape == b.shape and np.array_equal(a, b):
+        return b
+    if b is None:
+        items = theirs if isinstance(theirs, list) else [theirs]
+        k = next((i for i, v in enumerate(items) if isinstance(v, str)), 0)
+        found, expected = repr(items[k]), repr(float(a[min(k, a.size - 1)]))
+        where = field if len(items) == 1 else f"{field} [{k}]"
+    elif a.shape != b.shape:
+        found, expected, where = f"{b.size} values", f"{a.size} values", field
+    else:
+        k = int(np.flatnonzero(a != b)[0])
+        found, expected = repr(float(b[k])), repr(float(a[k]))
+        where = field if a.size == 1 else f"{field} [{k}]"
+    raise InputError(
+        f"{path}: openfast-io reads {where} = {found} by line position, the keyword/header-based parser "
+        f"{expected}: the file differs from the ElastoDyn v1.00 template openfast-io reads (an extra column "
+        "or line, or a Fortran D exponent); fix the file"
+    )
+
+
+def read_elastodyn_blade(
+    path, *, hub_radius: float, tip_radius: float, source: str | None = None
+) -> tuple[BladeStructure, float]:
+    """Read an ElastoDyn blade file with openfast-io, checked against the project's parser.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        ElastoDyn blade file.
+    hub_radius, tip_radius : float
+        HubRad and TipRad of the main file (m).
+    source : str, optional
+        Citation stored in the result.
+
+    Returns
+    -------
+    (BladeStructure, float)
+        The blade, and the flap damping ratio BldFlDmp(1)/100 (-).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such ElastoDyn blade file")
+    ours = parse_elastodyn_blade(path, hub_radius=hub_radius, tip_radius=tip_radius, source=source)
+    index = _keyword_index(_read_lines(path))
+    _keyword(path, index, _BLADE_FLAP_DAMPING)
+    for spec in _BLADE_TUNERS:
+        _checked(path, index, spec, _TUNER_REASON)
+    theirs = _openfast_io("read_ElastoDynBlade", path, "ElastoDynBlade")
+    for name in ("BldFlDmp(1)", "BldEdDmp(1)", "FlStTunr(1)", "FlStTunr(2)", "AdjBlMs", "AdjFlSt", "AdjEdSt"):
+        _agree(path, name, _keyword(path, index, _Spec(name))[0], theirs[name.replace("(", "").replace(")", "")])
+    blade = BladeStructure(
+        span_fraction=_agree(path, "BlFract", ours.span_fraction, theirs["BlFract"]),
+        mass_density=_agree(path, "BMassDen * AdjBlMs", ours.mass_density, theirs["BMassDen"], theirs["AdjBlMs"]),
+        edge_stiffness=_agree(path, "EdgStff * AdjEdSt", ours.edge_stiffness, theirs["EdgStff"], theirs["AdjEdSt"]),
+        flap_stiffness=_agree(path, "FlpStff * AdjFlSt", ours.flap_stiffness, theirs["FlpStff"], theirs["AdjFlSt"]),
+        twist_deg=_agree(path, "StrcTwst", ours.twist_deg, theirs["StrcTwst"]),
+        hub_radius=hub_radius,
+        tip_radius=tip_radius,
+        adj_mass=theirs["AdjBlMs"],
+        edge_damping_ratio=theirs["BldEdDmp1"] / 100.0,
+        edge_mode_coeffs=_agree(path, "BldEdgSh(2..6)", ours.edge_mode_coeffs, theirs["BldEdgSh"]),
+        source=ours.source,
+    )
+    return blade, theirs["BldFlDmp1"] / 100.0
+
+
+def _tower_table(path: Path, lines: list[str], count_line: int, n: int) -> dict[str, np.ndarray]:
+    """The distributed-property table (HtFract, TMassDen, TwFAStif, TwSSStif) after line `count_line`."""
+    header = None
+    for number in range(count_line + 1, len(lines) + 1):
+        names = [token.lower() for token in lines[number - 1].split()]
+        if "htfract" in names:
+            missing = [spec.name for key, spec in _TOWER_COLUMNS.items() if key not in names]
+            if missing or len(set(names)) != len(names):
+                raise InputError(
+                    f"{_where(path, number)}: distributed-property header must name each of "
+                    f"{', '.join(s.name for s in _TOWER_COLUMNS.values())} once"
+                )
+            header = (number, names)
+            break
+    if header is None:
+        raise InputError(f"{path}: no distributed-property header (a line naming HtFract) after NTwInpSt")
+    header_line, names = header
+    columns = {key: np.empty(n) for key in _TOWER_COLUMNS}
+    for i in range(n):
+        number = header_line + 2 + i  # the units line follows the column names
+        shape = f"row {i + 1} of NTwInpSt = {n} (line {count_line}), columns {' '.join(names)}"
+        tokens = lines[number - 1].split() if number <= len(lines) else []
+        if len(tokens) != len(names) or _numeric_count(tokens) == 0:
+            raise InputError(f"{_where(path, number)}: expected table {shape}; found {len(tokens)} field(s)")
+        for key, spec in _TOWER_COLUMNS.items():
+            columns[key][i] = spec.parse(tokens[names.index(key)], _where(path, number))
+    after = header_line + 2 + n
+    if after <= len(lines):
+        tokens = lines[after - 1].split()
+        if tokens and len(tokens) == len(names) and _numeric_count(tokens) == len(tokens):
+            raise InputError(f"{_where(path, after)}: the table has more rows than NTwInpSt = {n} (line {count_line})")
+    problem = _span_fraction_problem(columns["htfract"], "HtFract")
+    if problem is not None:
+        raise InputError(f"{_where(path, header_line + 2 + problem[0])}: {problem[1]}")
+    return columns
+
+
+def parse_elastodyn_tower(
+    path, *, tower_height: float, base_height: float, source: str | None = None
+) -> TowerStructure:
+    """Parse an ElastoDyn tower file by keyword name and table header (the project's own parser).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        ElastoDyn tower file.
+    tower_height, base_height : float
+        TowerHt and TowerBsHt of the main file (m above ground).
+    source : str, optional
+        Citation stored in the result; by default the file name.
+
+    Raises
+    ------
+    InputError
+        Missing or repeated keyword, non-numeric or out-of-range value, wrong number of rows, HtFract not
+        strictly increasing from 0 to 1, stiffness tuners other than 1; the message names the file and line.
+    """
+    path = Path(path)
+    lines = _read_lines(path)
+    index = _keyword_index(lines)
+    count, count_line = _keyword(path, index, _TOWER_COUNT)
+    if count != int(count):
+        raise InputError(f"{_where(path, count_line)}: NTwInpSt = {count:g} is not an integer; allowed range [2, inf]")
+    table = _tower_table(path, lines, count_line, int(count))
+    damping = {name: _keyword(path, index, spec)[0] / 100.0 for name, spec in _TOWER_DAMPING.items()}
+    for spec in _TOWER_TUNERS:
+        _checked(path, index, spec, _TUNER_REASON)
+    adjust = {name: _keyword(path, index, spec)[0] for name, spec in _TOWER_ADJUST.items()}
+    modes = {key: [_keyword(path, index, spec)[0] for spec in specs] for key, specs in _TOWER_MODES.items()}
+    try:
+        return TowerStructure(
+            height_fraction=table["htfract"],
+            mass_density=table["tmassden"] * adjust["AdjTwMa"],
+            fa_stiffness=table["twfastif"] * adjust["AdjFASt"],
+            ss_stiffness=table["twssstif"] * adjust["AdjSSSt"],
+            base_height=base_height,
+            tower_height=tower_height,
+            adj_mass=adjust["AdjTwMa"],
+            fa_damping_ratio=damping["TwrFADmp(1)"],
+            ss_damping_ratio=damping["TwrSSDmp(1)"],
+            source=source if source is not None else f"ElastoDyn tower file {path.name}",
+            **modes,
+        )
+    except InputError as err:
+        raise InputError(f"{path}: {err}") from None
+
+
+def read_elastodyn_tower(path, *, tower_height: float, base_height: float, source: str | None = None) -> TowerStructure:
+    """Read an ElastoDyn tower file with openfast-io, checked against `parse_elastodyn_tower`.
+
+    Parameters are those of `parse_elastodyn_tower`.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such ElastoDyn tower file")
+    ours = parse_elastodyn_tower(path, tower_height=tower_height, base_height=base_height, source=source)
+    theirs = _openfast_io("read_ElastoDynTower", path, "ElastoDynTower")
+    index = _keyword_index(_read_lines(path))
+    scalars = ("TwrFADmp(1)", "TwrSSDmp(1)", *(s.name for s in _TOWER_TUNERS), *_TOWER_ADJUST)
+    for name in scalars:
+        _agree(path, name, _keyword(path, index, _Spec(name))[0], theirs[name.replace("(", "").replace(")", "")])
+    return TowerStructure(
+        height_fraction=_agree(path, "HtFract", ours.height_fraction, theirs["HtFract"]),
+        mass_density=_agree(path, "TMassDen * AdjTwMa", ours.mass_density, theirs["TMassDen"], theirs["AdjTwMa"]),
+        fa_stiffness=_agree(path, "TwFAStif * AdjFASt", ours.fa_stiffness, theirs["TwFAStif"], theirs["AdjFASt"]),
+        ss_stiffness=_agree(path, "TwSSStif * AdjSSSt", ours.ss_stiffness, theirs["TwSSStif"], theirs["AdjSSSt"]),
+        base_height=base_height,
+        tower_height=tower_height,
+        adj_mass=theirs["AdjTwMa"],
+        fa_damping_ratio=theirs["TwrFADmp1"] / 100.0,
+        ss_damping_ratio=theirs["TwrSSDmp1"] / 100.0,
+        fa_mode_coeffs=_agree(path, "TwFAM1Sh(2..6)", ours.fa_mode_coeffs, theirs["TwFAM1Sh"]),
+        ss_mode_coeffs=_agree(path, "TwSSM1Sh(2..6)", ours.ss_mode_coeffs, theirs["TwSSM1Sh"]),
+        source=ours.source,
+    )
+
+
+def from_openfast(fst_path, *, sources: dict[str, str] | None = None) -> TurbineStructure:
+    """Build a `TurbineStructure` from an OpenFAST deck.
+
+    Parameters
+    ----------
+    fst_path : str or os.PathLike
+        The OpenFAST primary file (.fst); it names the ElastoDyn main file (EDFile), which names the blade
+        file (BldFile(1..3), one file) and the tower file (TwrFile), relative to their own folders.
+    sources : dict, optional
+        Citations for ``"blade"``, ``"tower"``, ``"turbine"``; by default the file names.
+
+    Raises
+    ------
+    InputError
+        Any missing, malformed or out-of-range field, naming the file and the line (or the field and the
+        allowed range).
+    """
+    fst_path = Path(fst_path)
+    sources = sources or {}
+    fst = read_fst(fst_path)
+    main = read_elastodyn_main(fst["EDFile"])
+    blade, flap_damping = read_elastodyn_blade(
+        main["BldFile"], hub_radius=main["HubRad"], tip_radius=main["TipRad"], source=sources.get("blade")
+    )
+    tower = read_elastodyn_tower(
+        main["TwrFile"], tower_height=main["TowerHt"], base_height=main["TowerBsHt"], source=sources.get("tower")
+    )
+    return TurbineStructure(
+        blade=blade,
+        tower=tower,
+        n_blades=main["NumBl"],
+        gravity=fst["Gravity"],
+        overhang=-main["OverHang"],
+        twr2shft=main["Twr2Shft"],
+        tilt_deg=-main["ShftTilt"],
+        cone_deg=-main["PreCone(1)"],
+        hub_mass=main["HubMass"],
+        hub_inertia=main["HubIner"],
+        generator_inertia=main["GenIner"],
+        nacelle_mass=main["NacMass"],
+        nacelle_yaw_inertia=main["NacYIner"],
+        nacelle_cm_x=main["NacCMxn"],
+        nacelle_cm_z=main["NacCMzn"],
+        yaw_bearing_mass=main["YawBrMass"],
+        gear_ratio=main["GBRatio"],
+        drivetrain_stiffness=main["DTTorSpr"],
+        drivetrain_damping=main["DTTorDmp"],
+        blade_flap_damping_ratio=flap_damping,
+        source=sources.get("turbine", f"OpenFAST deck {fst_path.name}, ElastoDyn file {fst['EDFile'].name}"),
+    )
+
+
+def nrel5mw_from_openfast(folder) -> TurbineStructure:
+    """The NREL 5 MW from the public OpenFAST files in `folder`, citing them.
+
+    This is how the shipped ``rollersim/data/nrel5mw_{blade,tower,turbine}.csv`` were generated (with
+    `rollersim.blade_data.write_blade_csv`, `rollersim.turbine.tower.write_tower_csv` and
+    `rollersim.turbine.structure.write_turbine_csv`).
+    """
+    folder = Path(folder)
+    for name in (NREL5MW_FST_FILE, NREL5MW_ELASTODYN_FILE, NREL5MW_BLADE_FILE, NREL5MW_TOWER_FILE):
+        if not (folder / name).is_file():
+            raise InputError(f"{folder}: {name} not found; the folder must hold the NREL 5 MW OpenFAST files")
+    return from_openfast(
+        folder / NREL5MW_FST_FILE,
+        sources={"blade": NREL5MW_BLADE_SOURCE, "tower": NREL5MW_TOWER_SOURCE, "turbine": NREL5MW_SOURCE},
+    )

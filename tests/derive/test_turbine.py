@@ -1,0 +1,379 @@
+"""The turbine models derived from their energies (derive/turbine.py → generated/turbine13.*, turbine16.*).
+
+* locked to one blade at constant rotor speed, turbine16 is the 2-DOF blade–roller model (eqs. 21–22);
+* M is symmetric positive definite at random states;
+* with aerodynamics, damping, friction and control off and the rotor free, the Jacobi integral is conserved;
+* the station kinematics (the aerodynamics' virtual work) are those of T: Σ∫μ JᵀJ = M at zero deflection;
+* generated C, CasADi VM and SymPy lambdify agree.
+"""
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+from numpy.polynomial import polynomial as npoly
+
+from derive import turbine as tb
+from derive.lambdified import lambdified
+from rollersim.artefacts import CFunction, load_model
+
+ROOT = Path(__file__).resolve().parents[2]
+GENERATED = ROOT / "generated"
+N = 1000
+R_HUB, R_TIP = 1.5, 63.0  # NREL 5 MW, notes §10
+# ElastoDyn mode shapes of the NREL 5 MW blade in the span fraction (notes §10), Φ(1) = 1.
+FLAP = [0, 0, 0.0622, 1.7254, -3.2452, 4.7131, -2.2555]
+EDGE = [0, 0, 0.3627, 2.5337, -3.5772, 2.376, -0.6952]
+# Norm-wise agreement ‖a − b‖ ≤ RTOL ‖b‖ + FLOOR: the two sides evaluate differently ordered sums of
+# terms up to ~1e7 (k q, Ω² J ψ̇) that cancel to the result, so a few ulps of the largest term over the
+# result, times cond(M) ≲ 1e6 for solves; observed ≤ 1e-13. A wrong term is off by ≥ 1e-6 relative.
+RTOL = 1e-12
+FLOOR = 1e-9  # N, kg or m/s²: 1e-12 of the smallest entries of interest (~1e3 N, kg)
+
+
+def blade_integrals(rng, n_nodes=48):
+    """Modal integrals of a random NREL-like blade by Gauss quadrature, and the quadrature itself.
+
+    Returns the parameter dict (BLADE_INTEGRALS names) and the nodes r, weights w·μ and Φ_f, Φ_e, w_f, w_e.
+    """
+    L = R_TIP - R_HUB
+    xi, wq = np.polynomial.legendre.leggauss(n_nodes)
+    x = (xi + 1) / 2  # span fraction
+    r = R_HUB + L * x
+    # μ from ~700 kg/m at the root to ~10 kg/m at the tip, randomly reshaped (keeps the integrals consistent)
+    mu = rng.uniform(500, 900) * (1 - x) ** rng.uniform(1.5, 3) + rng.uniform(5, 20)
+    wmu = wq * L / 2 * mu
+    shapes = {}
+    for key, coef in (("f", FLAP), ("e", EDGE)):
+        # Blend with x² (Φ(tip) = 1 kept): shapes between ElastoDyn's and a parabola.
+        c = np.array(coef) * (1 - (alpha := rng.uniform(0, 0.3)))
+        c[2] += alpha
+        dphi = npoly.polyder(c) / L  # dΦ/dr
+        w_int = npoly.polyint(npoly.polymul(dphi, dphi)) * L  # ∫₀ˣ Φ'² dr as a polynomial in x
+        shapes[key] = (npoly.polyval(x, c), npoly.polyval(x, w_int), c)
+    phi_f, w_f, cf_ = shapes["f"]
+    phi_e, w_e, ce_ = shapes["e"]
+    integral = lambda g: float(np.sum(wmu * g))  # noqa: E731
+    p = {
+        "mb0": integral(1),
+        "mb1": integral(r),
+        "mb2": integral(r**2),
+        "Sf": integral(phi_f),
+        "Se": integral(phi_e),
+        "Sf1": integral(r * phi_f),
+        "Se1": integral(r * phi_e),
+        "mff": integral(phi_f**2),
+        "mee": integral(phi_e**2),
+        "mfe": integral(phi_f * phi_e),
+        "Gf1": integral(r * w_f),
+        "Ge1": integral(r * w_e),
+        "Gf0": integral(w_f),
+        "Ge0": integral(w_e),
+    }
+    p["kf"] = p["mff"] * (2 * np.pi * rng.uniform(0.6, 0.75)) ** 2  # 1st flap ≈ 0.68 Hz
+    p["ke"] = p["mee"] * (2 * np.pi * rng.uniform(1.0, 1.15)) ** 2  # 1st edge ≈ 1.09 Hz
+    p["cf"] = 2 * 0.00477465 * np.sqrt(p["kf"] * p["mff"])
+    p["ce"] = 2 * 0.00477465 * np.sqrt(p["ke"] * p["mee"])
+    quad = {"r": r, "wmu": wmu, "phi_f": phi_f, "phi_e": phi_e, "w_f": w_f, "w_e": w_e, "c_f": cf_, "c_e": ce_}
+    return p, quad
+
+
+def turbine_params(rng, roller=True, scale=0.3):
+    """A random NREL 5 MW-like parameter set (notes §4, §10), each rigid-body value scaled by 1 ± scale."""
+    s = lambda v: v * rng.uniform(1 - scale, 1 + scale)  # noqa: E731
+    p, quad = blade_integrals(rng)
+    # Tower-top Ritz mass and stiffness per plane (notes §4.3 [CALC]); 1 % damping, stiffness-proportional.
+    M_pl = np.array([[8.559e4, -8.860e5], [-8.860e5, 1.1347e7]])
+    K_pl = np.array([[5.052e6, -1.615e8], [-1.615e8, 8.047e9]])
+    for pl in ("fa", "ss"):
+        k = s(1.0)
+        for ij, (i, j) in (("uu", (0, 0)), ("ut", (0, 1)), ("tt", (1, 1))):
+            p[f"M{pl}_{ij}"] = M_pl[i, j] * k
+            p[f"K{pl}_{ij}"] = K_pl[i, j] * k
+            p[f"C{pl}_{ij}"] = K_pl[i, j] * k * 0.01 / (np.pi * 0.32)
+    p |= {"Mtw_yaw": s(1e5), "Ktw_yaw": s(2.22e9), "Ctw_yaw": s(2e7), "m_top": s(1e4)}
+    p |= {"m_nac": s(2.4e5), "x_nac": s(1.9), "z_nac": s(1.75)}
+    p |= {"Ixx_nac": s(1e6), "Iyy_nac": s(2.6e6), "Izz_nac": s(1.74e6)}
+    p |= {"m_hub": s(56780), "J_hub": s(115926), "J_gen": s(534.116), "N_gear": 97.0}
+    p |= {"k_dt": s(8.67637e8), "c_dt": s(6.215e6), "overhang": s(5.0191), "z_sh": s(1.96256)}
+    p |= {"tilt": np.deg2rad(rng.uniform(-8, 8)), "cone": np.deg2rad(rng.uniform(-5, 5)), "h_top": 87.6}
+    p["g"] = 9.80665
+    if roller:
+        x0 = rng.uniform(20, 60)  # from the apex
+        xf = (x0 - R_HUB) / (R_TIP - R_HUB)
+        p |= {"me": s(60.0), "m": s(26.0), "Re": s(1.8), "x0": x0, "mu": rng.uniform(0, 0.1), "eps": 1e-3}
+        p |= {"a": npoly.polyval(xf, quad["c_e"]), "af": npoly.polyval(xf, quad["c_f"])}
+        p["b"] = npoly.polyval(xf, npoly.polyder(quad["c_e"])) / (R_TIP - R_HUB)
+    return p, quad
+
+
+def pvec(model, p):
+    return np.array([p[name] for name in model.param_names])
+
+
+def random_states(rng, model, n=N):
+    """Random states: deflections of a few m (blade) and cm (tower), any azimuth and roller angle."""
+    nq = len(model.state_names) // 2
+    index = tb.INDEX16 if nq == 16 else tb.INDEX13
+    q = np.zeros((n, nq))
+    qd = np.zeros((n, nq))
+    for j in range(3):
+        q[:, index[f"qf{j + 1}"]] = rng.uniform(-6, 6, n)
+        q[:, index[f"qe{j + 1}"]] = rng.uniform(-2, 2, n)
+        qd[:, index[f"qf{j + 1}"]] = rng.uniform(-5, 5, n)
+        qd[:, index[f"qe{j + 1}"]] = rng.uniform(-5, 5, n)
+        if nq == 16:
+            q[:, index[f"theta{j + 1}"]] = rng.uniform(-np.pi, np.pi, n)
+            qd[:, index[f"theta{j + 1}"]] = rng.uniform(-8, 8, n)
+    for name, amp in (("q7", 1), ("q8", 0.5), ("q9", 0.02), ("q10", 0.02), ("q11", 0.01)):
+        q[:, index[name]] = rng.uniform(-amp, amp, n)  # m or rad
+        qd[:, index[name]] = rng.uniform(-amp, amp, n)  # m/s or rad/s
+    q[:, index["q12"]] = rng.uniform(0, 200, n)
+    qd[:, index["q12"]] = rng.uniform(0, 2, n)
+    q[:, index["q13"]] = rng.uniform(-1, 1, n)  # −N × the drivetrain twist
+    qd[:, index["q13"]] = rng.uniform(-5, 5, n)
+    return np.hstack([q, qd])
+
+
+def close(a, b, rtol=RTOL, floor=FLOOR):
+    """Norm-wise per column (one evaluation per column)."""
+    a, b = np.atleast_2d(a), np.atleast_2d(b)
+    err = np.linalg.norm(a - b, axis=0)
+    return err <= rtol * np.linalg.norm(b, axis=0) + floor, err / np.maximum(np.linalg.norm(b, axis=0), 1e-300)
+
+
+# ---------------------------------------------------------------- reduction to the 2-DOF model
+
+
+def test_turbine16_reduces_to_blade_roller_per_blade():
+    # Flap, tower and drivetrain locked (q = q̇ = 0, q12 = Ω t prescribed, so q̈ = 0 for all of them), no
+    # tilt, cone or gravity axial stiffening (the 2-DOF model has none), no aerodynamics: the rows of blade
+    # j's edge mode and roller are eqs. (21)–(22) with k0 = ke + Ω² Ge1 (centrifugal stiffening at Ω),
+    # m0 = mee, c0 = ce and f0 = the blade's edgewise gravity load g Se sin ψ_j plus its external load.
+    rng = np.random.default_rng(7)
+    t16, br = load_model("turbine16"), load_model("blade_roller")
+    M16, f16 = (t16.function(w).map(N) for w in ("M", "f"))
+    M2, f2 = (br.function(w).map(N) for w in ("M", "f"))
+    P16 = np.empty((len(t16.param_names), N))
+    P2 = np.empty((len(br.param_names), N))
+    X16 = np.zeros((len(t16.state_names), N))
+    U16 = np.zeros((17, N))
+    idx = tb.INDEX16
+    X2 = {j: np.empty((4, N)) for j in range(3)}
+    T2 = {j: np.empty((1, N)) for j in range(3)}
+    F0 = {j: np.empty((1, N)) for j in range(3)}
+    for k in range(N):
+        p, _ = turbine_params(rng)
+        p |= {"tilt": 0.0, "cone": 0.0, "Ge0": 0.0}
+        Omega = rng.uniform(0.2, 2.0)
+        P16[:, k] = pvec(t16, p)
+        p2 = {
+            "m0": p["mee"],
+            "k0": p["ke"] + Omega**2 * p["Ge1"],
+            "c0": p["ce"],
+            **{n: p[n] for n in ("me", "m", "Re", "a", "b", "x0", "mu", "g", "eps")},
+            "Omega": Omega,
+        }
+        P2[:, k] = pvec(br, p2)
+        psi1 = rng.uniform(0, 100)
+        X16[idx["q12"], k], X16[16 + idx["q12"], k] = psi1, Omega
+        for j in range(3):
+            qe, th = rng.uniform(-2, 2), rng.uniform(-np.pi, np.pi)
+            qe_d, th_d = rng.uniform(-5, 5), rng.uniform(-8, 8) * (k % 10 != 0)  # sign(0) = 0 too
+            load = rng.uniform(-5e4, 5e4)
+            X16[[idx[f"qe{j + 1}"], idx[f"theta{j + 1}"]], k] = qe, th
+            X16[[16 + idx[f"qe{j + 1}"], 16 + idx[f"theta{j + 1}"]], k] = qe_d, th_d
+            U16[idx[f"qe{j + 1}"], k] = load
+            psi = psi1 + 2 * np.pi * j / 3
+            X2[j][:, k] = qe, th, qe_d, th_d
+            T2[j][0, k] = psi / Omega
+            F0[j][0, k] = load + p["g"] * p["Se"] * np.sin(psi)
+    M = np.array(M16(X16, np.zeros((1, N)), P16)).reshape(16, 16, N, order="F")
+    f = np.array(f16(X16, U16, np.zeros((1, N)), P16))
+    worst = 0.0
+    for j in range(3):
+        rows = [idx[f"qe{j + 1}"], idx[f"theta{j + 1}"]]
+        m2 = np.array(M2(X2[j], T2[j], P2)).reshape(2, 2, N, order="F")
+        ff2 = np.array(f2(X2[j], F0[j], T2[j], P2))
+        ok_m, e_m = close(M[np.ix_(rows, rows)].reshape(4, N), m2.reshape(4, N))
+        ok_f, e_f = close(f[rows], ff2)
+        assert ok_m.all(), f"blade {j + 1}: M differs by up to {e_m.max():.2e} relative"
+        assert ok_f.all(), f"blade {j + 1}: f differs by up to {e_f.max():.2e} relative"
+        worst = max(worst, e_m.max(), e_f.max())
+    print(f"turbine16 -> blade_roller: largest relative difference {worst:.1e}")
+
+
+# ---------------------------------------------------------------- mass matrix
+
+
+@pytest.mark.parametrize("name", ["turbine13", "turbine16"])
+def test_mass_matrix_symmetric_positive_definite(name):
+    rng = np.random.default_rng(3)
+    model = load_model(name)
+    n = len(model.state_names) // 2
+    X = random_states(rng, model).T
+    Pm = np.column_stack([pvec(model, turbine_params(rng, roller=name == "turbine16")[0]) for _ in range(N)])
+    M = np.array(model.function("M").map(N)(X, np.zeros((1, N)), Pm)).reshape(n, n, N, order="F")
+    M = np.moveaxis(M, 2, 0)
+    # Exactly symmetric: M_ij and M_ji are one expression (∂²T/∂q̇_i∂q̇_j), generated once.
+    np.testing.assert_array_equal(M, np.swapaxes(M, 1, 2))
+    eig = np.linalg.eigvalsh(M)
+    # Positive definite: the smallest eigenvalue (~40, in mixed kg and kg m² units) is far above the
+    # roundoff of the largest (eps · 1e8 ≈ 1e-8); smallest/largest ≈ 1e-6 at these parameters.
+    ratio = eig[:, 0] / eig[:, -1]
+    print(f"{name}: smallest eigenvalue {eig[:, 0].min():.3g}, smallest/largest {ratio.min():.2e}")
+    assert ratio.min() > 1e-9
+
+
+# ---------------------------------------------------------------- Jacobi integral
+
+
+@pytest.mark.parametrize("name", ["turbine13", "turbine16"])
+def test_jacobi_integral_conserved_over_100_s(name):
+    # Conservative turbine: no damping, friction, aerodynamics or generator torque; rotor free, gravity on.
+    # L has no explicit t (q12 is the azimuth), so h = Σq̇∂L/∂q̇ − L is constant along the motion.
+    rng = np.random.default_rng(11)
+    model = load_model(name)
+    p, _ = turbine_params(rng, roller=name == "turbine16")
+    p |= {k: 0.0 for k in p if k[0] == "C" or k in ("cf", "ce", "c_dt", "Ctw_yaw", "mu")}
+    pv = pvec(model, p)
+    n = len(model.state_names) // 2
+    index = tb.INDEX16 if n == 16 else tb.INDEX13
+    x0 = np.zeros(2 * n)
+    for j in range(3):
+        x0[index[f"qf{j + 1}"]], x0[index[f"qe{j + 1}"]] = 1.0, 0.5 * (j - 1)
+        if n == 16:
+            x0[index[f"theta{j + 1}"]] = 0.3 * (j + 1)
+    x0[index["q7"]], x0[index["q8"]] = 0.3, 0.1
+    x0[n + index["q12"]] = 1.26711  # 12.1 rpm
+    xdot = model.function("xdot")
+    x = ca.SX.sym("x", 2 * n)
+    ode = {"x": x, "ode": xdot(x, np.zeros(n + 1), 0.0, pv)}
+    grid = np.linspace(0, 100, 101)
+    opts = {"abstol": 1e-12, "reltol": 1e-13, "linear_multistep_method": "adams", "max_num_steps": 10**6}
+    sim = ca.integrator("jacobi", "cvodes", ode, 0.0, grid[1:], opts)
+    X = np.hstack([x0[:, None], np.array(sim(x0=x0)["xf"])])
+    T, _, h = (np.array(v).ravel() for v in model.function("energy").map(X.shape[1])(X, 0.0, pv))
+    drift = np.max(np.abs(h - h[0])) / T[0]
+    print(f"{name}: Jacobi integral drift over 100 s {drift:.1e} of T(0) = {T[0]:.3e} J")
+    # The issue's bound; CVODES at rtol 1e-13 keeps h to ~1e-11.
+    assert drift <= 1e-9
+    # The motion is not trivial: the blades swing through their deflections and the rotor turns.
+    assert np.ptp(X[index["qe1"]]) > 0.1
+    assert X[index["q12"], -1] > 100
+
+
+# ---------------------------------------------------------------- station kinematics vs T
+
+
+@pytest.mark.parametrize("name", ["turbine13", "turbine16"])
+def test_station_partial_velocities_reproduce_blade_mass_matrix(name):
+    # At zero deflection the truncated T is exact, so its mass matrix is Σ_j ∫ μ JᵀJ dr of the station
+    # kinematics (the Jacobian the aerodynamic loads use for their virtual work) plus the rigid bodies.
+    # With all non-blade masses and the rollers' masses zero, both sides must agree.
+    rng = np.random.default_rng(5)
+    model = load_model(name)
+    n = len(model.state_names) // 2
+    point = model.function("point")
+    Mfn = model.function("M")
+    for _ in range(10):
+        p, quad = turbine_params(rng, roller=name == "turbine16")
+        rigid = ("Mtw_yaw", "m_top", "m_nac", "Ixx_nac", "Iyy_nac", "Izz_nac", "m_hub", "J_hub", "J_gen", "me", "m")
+        for k in list(p):
+            if k in rigid or k[:3] in ("Mfa", "Mss"):
+                p[k] = 0.0
+        pv = pvec(model, p)
+        x = random_states(rng, model, 1)[0]
+        small = [tb.INDEX16[s] for s in ("qf1", "qf2", "qf3", "qe1", "qe2", "qe3", "q7", "q8", "q9", "q10", "q11")]
+        x[small] = 0.0
+        want = np.zeros((n, n))
+        for j in range(3):
+            columns = (quad[k] for k in ("r", "wmu", "phi_f", "phi_e", "w_f", "w_e"))
+            for r, wmu, pf, pe, wf, we in zip(*columns, strict=True):
+                J = np.array(point(x, 0.0, pv, [j, r, pf, pe, wf, we])[2])
+                want += wmu * J.T @ J
+        got = np.array(Mfn(x, 0.0, pv))
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9 * np.abs(want).max())
+
+
+def test_station_velocity_of_rigid_rotation():
+    # Undeflected rotor turning at Ω on a still tower: a station moves at Ω r cos(cone) along e_t, 0 along e_n.
+    model = load_model("turbine13")
+    rng = np.random.default_rng(9)
+    p, _ = turbine_params(rng, roller=False)
+    x = np.zeros(26)
+    x[tb.INDEX13["q12"]], x[13 + tb.INDEX13["q12"]] = 0.7, 1.2
+    for blade in (0, 1, 2):
+        v_n, v_t, J_n, J_t, _ = (
+            np.array(v) for v in model.function("station")(x, 0.0, pvec(model, p), [blade, 40.0, 0.5, 0.4, 0, 0])
+        )
+        assert v_n.item() == pytest.approx(0.0, abs=1e-12)
+        assert v_t.item() == pytest.approx(1.2 * 40.0 * np.cos(p["cone"]), rel=1e-13)
+        # Partial velocities: flap and edge of this blade only, with the mode shape values.
+        assert J_n[0, blade] == pytest.approx(0.5, rel=1e-13)
+        assert J_t[0, 3 + blade] == pytest.approx(0.4, rel=1e-13)
+        others = [k for k in range(3) if k != blade]
+        assert np.all(J_n[0, others] == 0)
+        assert np.all(J_t[0, [3 + k for k in others]] == 0)
+        assert J_t[0, tb.INDEX13["q12"]] == pytest.approx(40.0 * np.cos(p["cone"]), rel=1e-13)
+
+
+# ---------------------------------------------------------------- backends
+
+
+@pytest.fixture(scope="module")
+def turbine_clib(tmp_path_factory):
+    cc = shutil.which("cc")
+    assert cc, "a C compiler (cc) is required"
+    libs = {}
+    for name in ("turbine13", "turbine16"):
+        lib = tmp_path_factory.mktemp("tlib") / f"{name}.so"
+        cmd = [cc, "-O1", "-shared", "-fPIC", "-ffp-contract=off", str(GENERATED / f"{name}.c"), "-o", str(lib), "-lm"]
+        subprocess.run(cmd, check=True, capture_output=True)
+        libs[name] = lib
+    return libs
+
+
+@pytest.mark.parametrize("name", ["turbine13", "turbine16"])
+def test_generated_c_vm_and_lambdify_agree(name, turbine_clib):
+    rng = np.random.default_rng(13)
+    n_points = 100  # lambdify evaluates one state per call (~10 ms for turbine16)
+    model = load_model(name)
+    spec = {s.name: s for s in tb.models()}[name]
+    M_ref, f_ref = lambdified(spec)
+    nx, nu = len(model.state_names), len(spec.inputs)
+    X = random_states(rng, model, n_points)
+    worst = {}
+    c_fns = {w: CFunction(turbine_clib[name], f"{name}_{w}") for w in ("M", "f", "xdot")}
+    for k in range(n_points):
+        p = pvec(model, turbine_params(rng, roller=name == "turbine16")[0])
+        x, u, t = X[k], rng.uniform(-1e5, 1e5, nu), np.array([0.0])
+        Mv = np.array(model.function("M")(x, t, p))
+        fv = np.array(model.function("f")(x, u, t, p)).ravel()
+        xv = np.array(model.function("xdot")(x, u, t, p)).ravel()
+        Mc, fc, xc = np.zeros((nx // 2) ** 2), np.zeros(nx // 2), np.zeros(nx)
+        c_fns["M"]([x, t, p], [Mc])
+        c_fns["f"]([x, u, t, p], [fc])
+        c_fns["xdot"]([x, u, t, p], [xc])
+        Ml, fl = M_ref(x, 0.0, p), f_ref(x, u, 0.0, p)
+        xl = np.concatenate([x[nx // 2 :], np.linalg.solve(Ml, fl)])
+        # Accelerations come out of a solve with cond(M) ≈ 1e6; the generated xdot scales M to cond ≈ 40
+        # first (derive.emit._scaled_solve), so they agree with LAPACK's to RTOL as well.
+        cond = np.linalg.cond(Ml)
+        rtol_solve = RTOL
+        pairs = {
+            "M C/VM": (Mc.reshape(Mv.shape, order="F"), Mv, RTOL),
+            "M VM/lambdify": (Mv, Ml, RTOL),
+            "f C/VM": (fc, fv, RTOL),
+            "f VM/lambdify": (fv, fl, RTOL),
+            "xdot C/VM": (xc, xv, rtol_solve),
+            "xdot VM/lambdify": (xv, xl, rtol_solve),
+        }
+        for label, (a, b, rtol) in pairs.items():
+            ok, err = close(a.ravel()[:, None], b.ravel()[:, None], rtol=rtol)
+            assert ok.all(), f"{name} {label}: differ by {err.max():.2e} relative (norm-wise), cond(M) {cond:.1e}"
+            worst[label] = max(worst.get(label, 0.0), err.max())
+    print(f"{name}: largest relative differences", {k: f"{v:.1e}" for k, v in worst.items()})

@@ -1,0 +1,14 @@
+"""`rollersim bench optimize` runs end to end (reduced sizes; its figures are not asserted: no timed tests)."""
+
+from rollersim.optimize import bench
+
+
+def test_bench_optimize_quick_runs_and_reports_every_figure():
+    lines = []
+    res = bench.optimize(out=lines.append, quick=True)
+    for key in ("batched_per_run_s", "single_run_s", "batched_over_single", "sweep_s", "dask_sweep_s", "ipopt_0.02_s"):
+        assert res[key] > 0, key
+    assert res["dask_identical"] == 1.0  # the Dask sweep gives the local pool's bits
+    text = "\n".join(lines)
+    for needle in ("per run", "sweep", "Dask LocalCluster", "IPOPT m/m0 = 0.02", "target"):
+        assert needle in text, needle
