@@ -28,6 +28,7 @@ TARGET_RTF = 300.0
 
 _DERIVE_SNIPPET = """
 import sys, time
+from pathlib import Path
 t0 = time.perf_counter()
 from derive.emit import emit
 import derive.turbine as T

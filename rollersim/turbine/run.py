@@ -41,7 +41,6 @@ from __future__ import annotations
 import concurrent.futures
 import functools
 import math
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -50,7 +49,7 @@ import numpy as np
 
 from rollersim.artefacts import CFunction, Model, compile_library, load_library, load_model
 from rollersim.integrate import DivergedError
-from rollersim.simulate import RK4_ACCURACY, RK4_STABILITY
+from rollersim.simulate import check_rk4_step
 from rollersim.turbine import channels as ch
 from rollersim.turbine.airfoils import AeroBlade, nrel5mw_aero
 from rollersim.turbine.bem import BEM
@@ -836,25 +835,7 @@ def check_time_step(c: Coupled, z: np.ndarray, dt: float, *, allow_coarse_dt: bo
     frozen. Returns the largest accurate dt (s).
     """
     lam = linearised_eigenvalues(c, z, 0.0, dt)
-    big = float(np.max(np.abs(lam)))
-    if not dt < RK4_STABILITY / big:
-        raise InputError(
-            f"dt = {dt:g} s is outside the allowed range (0, {RK4_STABILITY / big:.4g}) s: RK4 is unstable for "
-            f"dt·|λ| ≥ 2√2 and the turbine linearised at its operating point has |λ|max = {big:.4g} rad/s"
-        )
-    osc = np.abs(lam.imag) > 1e-9 * big
-    dt_max = RK4_ACCURACY / float(np.max(np.abs(lam[osc]))) if np.any(osc) else math.inf
-    if dt > dt_max:
-        msg = (
-            f"dt = {dt:g} s is too coarse for an accurate result: the largest allowed is {dt_max:.4g} s (RK4 "
-            f"keeps its numerical damping below 1e-4 and its frequency error below 3e-4 only for |λ|·dt ≤ "
-            f"{RK4_ACCURACY}, and the fastest mode of the linearised turbine has "
-            f"|λ| = {RK4_ACCURACY / dt_max:.4g} rad/s)"
-        )
-        if not allow_coarse_dt:
-            raise InputError(msg)
-        warnings.warn(msg + "; accepted because allow_coarse_dt=True", RuntimeWarning, stacklevel=3)
-    return dt_max
+    return check_rk4_step(lam, dt, "the turbine linearised at its operating point", allow_coarse_dt=allow_coarse_dt)
 
 
 # --------------------------------------------------------------------------------------------- compiled calls
