@@ -556,6 +556,47 @@ def write_blade_csv(structure: BladeStructure, path) -> Path:
     return atomic_write_text(path, _blade_csv_text(structure))
 
 
+def station_columns(path: Path, header, rows: list, specs: dict, fraction: str) -> dict[str, np.ndarray]:
+    """The station table of a project CSV: the columns named in `specs`, parsed and checked.
+
+    Parameters
+    ----------
+    path : Path
+        The file, for the messages.
+    header : tuple of (int, list of str) or None
+        The header row's line number and column names.
+    rows : list of (int, list of str)
+        The station rows: line number and cells.
+    specs : dict of str to _Spec
+        The required columns and how each cell is parsed and range-checked.
+    fraction : str
+        The column that must run from 0 to 1, strictly increasing (`_span_fraction_problem`).
+    """
+    if header is None:
+        raise InputError(f"{path}: no header row naming the columns {', '.join(specs)}")
+    header_line, names = header
+    missing = [name for name in specs if name not in names]
+    duplicated = sorted({name for name in names if names.count(name) > 1})
+    if missing or duplicated:
+        problem = f"lacks {', '.join(missing)}" if missing else f"repeats {', '.join(duplicated)}"
+        raise InputError(f"{_where(path, header_line)}: the header row {problem}; required: {', '.join(specs)}")
+    if len(rows) < 2:
+        raise InputError(f"{path}: {len(rows)} station row(s) after the header; the allowed number is [2, inf)")
+    columns = {name: np.empty(len(rows)) for name in specs}
+    for i, (number, cells) in enumerate(rows):
+        if len(cells) != len(names):
+            raise InputError(
+                f"{_where(path, number)}: {len(cells)} cell(s); each row must have the "
+                f"{len(names)} named by the header (line {header_line})"
+            )
+        for name, spec in specs.items():
+            columns[name][i] = spec.parse(cells[names.index(name)], _where(path, number))
+    problem = _span_fraction_problem(columns[fraction], fraction)
+    if problem is not None:
+        raise InputError(f"{_where(path, rows[problem[0]][0])}: {problem[1]}")
+    return columns
+
+
 def load_blade_csv(path) -> BladeStructure:
     """Read a blade written by `write_blade_csv`.
 
@@ -617,28 +658,7 @@ def load_blade_csv(path) -> BladeStructure:
     coeffs = np.array([_CSV_MODE.parse(t, _where(path, number)) for t in tokens])
     source = scalar("source", "a one-line citation")[1]
 
-    if header is None:
-        raise InputError(f"{path}: no header row naming the columns {', '.join(_CSV_COLUMNS)}")
-    header_line, names = header
-    missing = [name for name in _CSV_COLUMNS if name not in names]
-    duplicated = sorted({name for name in names if names.count(name) > 1})
-    if missing or duplicated:
-        problem = f"lacks {', '.join(missing)}" if missing else f"repeats {', '.join(duplicated)}"
-        raise InputError(f"{_where(path, header_line)}: the header row {problem}; required: {', '.join(_CSV_COLUMNS)}")
-    if len(rows) < 2:
-        raise InputError(f"{path}: {len(rows)} station row(s) after the header; the allowed number is [2, inf)")
-    columns = {name: np.empty(len(rows)) for name in _CSV_COLUMNS}
-    for i, (number, cells) in enumerate(rows):
-        if len(cells) != len(names):
-            raise InputError(
-                f"{_where(path, number)}: {len(cells)} cell(s); each row must have the "
-                f"{len(names)} named by the header (line {header_line})"
-            )
-        for name, spec in _CSV_COLUMNS.items():
-            columns[name][i] = spec.parse(cells[names.index(name)], _where(path, number))
-    problem = _span_fraction_problem(columns["span_fraction"], "span_fraction")
-    if problem is not None:
-        raise InputError(f"{_where(path, rows[problem[0]][0])}: {problem[1]}")
+    columns = station_columns(path, header, rows, _CSV_COLUMNS, "span_fraction")
 
     try:
         structure = BladeStructure(

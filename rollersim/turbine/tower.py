@@ -40,7 +40,15 @@ from typing import Literal
 import numpy as np
 import scipy.linalg
 
-from rollersim.blade_data import _CSV_KEY_LINE, _read_lines, _readonly, _span_fraction_problem, _Spec, _where
+from rollersim.blade_data import (
+    _CSV_KEY_LINE,
+    _read_lines,
+    _readonly,
+    _span_fraction_problem,
+    _Spec,
+    _where,
+    station_columns,
+)
 from rollersim.io import atomic_write_text
 from rollersim.modal import DEFAULT_N_ELEMENTS, beam_fe, tail_integral
 from rollersim.validation import InputError, check_range
@@ -455,28 +463,7 @@ def load_tower_csv(path) -> TowerStructure:
         values[key] = [_Spec(key).parse(t, _where(path, number)) for t in tokens]
     values["source"] = scalar("source", "a one-line citation")[1]
 
-    if header is None:
-        raise InputError(f"{path}: no header row naming the columns {', '.join(_COLUMNS)}")
-    header_line, names = header
-    missing = [name for name in _COLUMNS if name not in names]
-    duplicated = sorted({name for name in names if names.count(name) > 1})
-    if missing or duplicated:
-        problem = f"lacks {', '.join(missing)}" if missing else f"repeats {', '.join(duplicated)}"
-        raise InputError(f"{_where(path, header_line)}: the header row {problem}; required: {', '.join(_COLUMNS)}")
-    if len(rows) < 2:
-        raise InputError(f"{path}: {len(rows)} station row(s) after the header; the allowed number is [2, inf)")
-    columns = {name: np.empty(len(rows)) for name in _COLUMNS}
-    for i, (number, cells) in enumerate(rows):
-        if len(cells) != len(names):
-            raise InputError(
-                f"{_where(path, number)}: {len(cells)} cell(s); each row must have the "
-                f"{len(names)} named by the header (line {header_line})"
-            )
-        for name, spec in _COLUMNS.items():
-            columns[name][i] = spec.parse(cells[names.index(name)], _where(path, number))
-    problem = _span_fraction_problem(columns["height_fraction"], "height_fraction")
-    if problem is not None:
-        raise InputError(f"{_where(path, rows[problem[0]][0])}: {problem[1]}")
+    columns = station_columns(path, header, rows, _COLUMNS, "height_fraction")
     try:
         tower = TowerStructure(**{k: v for k, v in columns.items() if k != "z"}, **values)
     except InputError as err:
