@@ -11,6 +11,7 @@ import contextlib
 import functools
 import math
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -556,6 +557,57 @@ def write_blade_csv(structure: BladeStructure, path) -> Path:
     return atomic_write_text(path, _blade_csv_text(structure))
 
 
+def scan_station_csv(path: Path, keys) -> tuple[tuple[int, list[str]] | None, list, Callable]:
+    """Split a project station CSV into its ``# key = value`` scalars, its header row and its station rows.
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+    keys : iterable of str
+        The scalar names the file may give (each once).
+
+    Returns
+    -------
+    header : tuple of (int, list of str) or None
+        The header row's line number and cells.
+    rows : list of (int, list of str)
+        The station rows: line number and cells (for `station_columns`).
+    scalar : callable
+        ``scalar(key, allowed) -> (line, text)``, raising `InputError` (with `allowed` in the message) when
+        the file does not give `key`.
+    """
+    keys = tuple(keys)
+    scalars: dict[str, tuple[int, str]] = {}
+    header: tuple[int, list[str]] | None = None
+    rows: list[tuple[int, list[str]]] = []
+    for number, text in enumerate(_read_lines(path), start=1):
+        stripped = text.strip()
+        if not stripped:
+            continue
+        if stripped.startswith("#"):
+            match = _CSV_KEY_LINE.match(stripped)
+            key = match.group(1) if match else None
+            if key in keys:
+                if key in scalars:
+                    first = scalars[key][0]
+                    raise InputError(f"{_where(path, number)}: {key} already given on line {first}; give it once")
+                scalars[key] = (number, match.group(2))
+            continue
+        cells = [cell.strip() for cell in stripped.split(",")]
+        if header is None:
+            header = (number, cells)
+        else:
+            rows.append((number, cells))
+
+    def scalar(key: str, allowed: str) -> tuple[int, str]:
+        if key not in scalars:
+            raise InputError(f"{path}: scalar '# {key} = ...' not found in the comment header; allowed: {allowed}")
+        return scalars[key]
+
+    return header, rows, scalar
+
+
 def station_columns(path: Path, header, rows: list, specs: dict, fraction: str) -> dict[str, np.ndarray]:
     """The station table of a project CSV: the columns named in `specs`, parsed and checked.
 
@@ -617,32 +669,7 @@ def load_blade_csv(path) -> BladeStructure:
         names the file, the line and the field.
     """
     path = Path(path)
-    scalars: dict[str, tuple[int, str]] = {}
-    header: tuple[int, list[str]] | None = None
-    rows: list[tuple[int, list[str]]] = []
-    for number, text in enumerate(_read_lines(path), start=1):
-        stripped = text.strip()
-        if not stripped:
-            continue
-        if stripped.startswith("#"):
-            match = _CSV_KEY_LINE.match(stripped)
-            key = match.group(1) if match else None
-            if key in (*_CSV_SCALARS, "edge_mode_coeffs", "source"):
-                if key in scalars:
-                    first = scalars[key][0]
-                    raise InputError(f"{_where(path, number)}: {key} already given on line {first}; give it once")
-                scalars[key] = (number, match.group(2))
-            continue
-        cells = [cell.strip() for cell in stripped.split(",")]
-        if header is None:
-            header = (number, cells)
-        else:
-            rows.append((number, cells))
-
-    def scalar(key: str, allowed: str) -> tuple[int, str]:
-        if key not in scalars:
-            raise InputError(f"{path}: scalar '# {key} = ...' not found in the comment header; allowed: {allowed}")
-        return scalars[key]
+    header, rows, scalar = scan_station_csv(path, (*_CSV_SCALARS, "edge_mode_coeffs", "source"))
 
     values = {}
     for key, spec in _CSV_SCALARS.items():

@@ -41,12 +41,11 @@ import numpy as np
 import scipy.linalg
 
 from rollersim.blade_data import (
-    _CSV_KEY_LINE,
-    _read_lines,
     _readonly,
     _span_fraction_problem,
     _Spec,
     _where,
+    scan_station_csv,
     station_columns,
 )
 from rollersim.io import atomic_write_text
@@ -423,33 +422,7 @@ def load_tower_csv(path) -> TowerStructure:
         names the file, the line and the field.
     """
     path = Path(path)
-    scalars: dict[str, tuple[int, str]] = {}
-    header: tuple[int, list[str]] | None = None
-    rows: list[tuple[int, list[str]]] = []
-    for number, text in enumerate(_read_lines(path), start=1):
-        stripped = text.strip()
-        if not stripped:
-            continue
-        if stripped.startswith("#"):
-            match = _CSV_KEY_LINE.match(stripped)
-            key = match.group(1) if match else None
-            if key in (*_SCALARS, *_MODES, "source"):
-                if key in scalars:
-                    raise InputError(
-                        f"{_where(path, number)}: {key} already given on line {scalars[key][0]}; give it once"
-                    )
-                scalars[key] = (number, match.group(2))
-            continue
-        cells = [cell.strip() for cell in stripped.split(",")]
-        if header is None:
-            header = (number, cells)
-        else:
-            rows.append((number, cells))
-
-    def scalar(key: str, allowed: str) -> tuple[int, str]:
-        if key not in scalars:
-            raise InputError(f"{path}: scalar '# {key} = ...' not found in the comment header; allowed: {allowed}")
-        return scalars[key]
+    header, rows, scalar = scan_station_csv(path, (*_SCALARS, *_MODES, "source"))
 
     values: dict[str, object] = {}
     for key, spec in _SCALARS.items():
