@@ -38,8 +38,9 @@ def _progress(what: str):
 
 #: Defaults of the generated loads' options (turbine loads, synthetic), which a load file makes meaningless.
 _SYNTHETIC_DEFAULTS = {"t_end": 600.0, "dt": 0.01, "seed": 0}
-#: The turbine loads' defaults (the paper's Fig. 11 case, `rollersim.wind.loads`); --V0 and --I are theirs alone.
-_TURBINE_DEFAULTS = {"t_end": 600.0, "dt": 0.01, "seed": 1, "V0": 15.0, "I": 0.1}
+#: The turbine loads' defaults (the paper's Fig. 11 case, `rollersim.wind.loads`); --V0, --I and --f0-part are
+#: theirs alone.
+_TURBINE_DEFAULTS = {"t_end": 600.0, "dt": 0.01, "seed": 1, "V0": 15.0, "I": 0.1, "f0_part": "aero"}
 #: The name of the generated turbine loads, the default of --load.
 TURBINE_LOAD = "turbine"
 
@@ -65,7 +66,7 @@ def _check_options(args: argparse.Namespace) -> None:
 def check_load_options(args: argparse.Namespace) -> None:
     """Refuse load options that do not apply to `args.load` and fill in the defaults of the generated ones.
 
-    --V0, --I apply to turbine loads (the default), --seed, --t-end, --dt to both generated loads (turbine
+    --V0, --I, --f0-part apply to turbine loads (the default), --seed, --t-end, --dt to both generated loads (turbine
     and synthetic); a load file sets its own time step and length.
     """
     from rollersim.validation import InputError  # noqa: PLC0415
@@ -88,7 +89,7 @@ def check_load_options(args: argparse.Namespace) -> None:
         return
     defaults = _TURBINE_DEFAULTS if args.load == TURBINE_LOAD else _SYNTHETIC_DEFAULTS
     if args.load == "synthetic":
-        names = given(("V0", "I"))
+        names = given(("V0", "I", "f0_part"))
         if names:
             raise InputError(f"{verb(names)} only to turbine loads (--load turbine, the default), not --load synthetic")
     for k, v in defaults.items():
@@ -116,6 +117,12 @@ def add_load_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--t-end", type=float, help="duration of a generated load (s; default 600)")
     p.add_argument("--dt", type=float, help="time step of a generated load (s; default 0.01)")
     p.add_argument("--seed", type=int, help="seed of a generated load (default 1 turbine, 0 synthetic)")
+    p.add_argument(
+        "--f0-part",
+        choices=("aero", "total"),
+        help="part of the turbine's f0: 'aero' (default: the aerodynamic modal load, the paper's reading) or "
+        "'total' (with the blade's gravity and the inertial coupling)",
+    )
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -147,7 +154,7 @@ def _simulate(args: argparse.Namespace) -> int:
         elif spec is not None:
             from rollersim.wind.loads import turbine_load  # noqa: PLC0415
 
-            load = turbine_load(spec, progress=_progress("turbine loads"))
+            load = turbine_load(spec, part=args.f0_part, progress=_progress("turbine loads"))
         else:
             load = read_load(args.load)
         dt = args.dt if args.load in ("synthetic", TURBINE_LOAD) else None
@@ -220,7 +227,7 @@ def _parser() -> argparse.ArgumentParser:
     e = sub.add_parser("export-c", help="standalone C99 package of a model", add_help=False)
     e.set_defaults(run=None)
     b = sub.add_parser("bench", help="benchmarks, figures and ratios measured side by side in one run")
-    b.add_argument("which", choices=("sim2dof", "export-c", "read-load", "loads", "optimize", "turbine"))
+    b.add_argument("which", choices=("sim2dof", "export-c", "read-load", "loads", "optimize", "turbine", "paper"))
     b.add_argument("--t-end", type=float, default=600.0, help="simulated time of sim2dof (s)")
     b.add_argument("--repeat", type=int, default=5, help="repetitions; the best is reported")
     b.add_argument("--n-rows", type=int, default=10_000_000, help="rows of the read-load benchmark's file")
@@ -245,6 +252,9 @@ def _parser() -> argparse.ArgumentParser:
     from rollersim.turbine.cli import register as register_turbine  # noqa: PLC0415  (argparse only at import)
 
     register_turbine(sub)
+    from rollersim.studies.cli import register as register_paper  # noqa: PLC0415  (argparse only at import)
+
+    register_paper(sub)
 
     v = sub.add_parser("validate", help="validation report (Markdown and plots) against models and references")
     v.add_argument("sections", nargs="*", help=f"of {', '.join(_VALIDATION_SECTIONS)} (default: all)")
@@ -296,6 +306,10 @@ def _bench(args: argparse.Namespace) -> int:
         from rollersim.optimize import bench as optimize_bench  # noqa: PLC0415
 
         optimize_bench.optimize(quick=args.quick)
+    elif args.which == "paper":
+        from rollersim.studies.bench import paper  # noqa: PLC0415
+
+        paper(quick=args.quick)
     else:
         from rollersim.wind import bench as wind_bench  # noqa: PLC0415
 

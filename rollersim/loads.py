@@ -694,7 +694,7 @@ def _read_csv(path: Path) -> LoadRecord:
 _SECONDS = ("s", "second", "seconds")
 
 
-def _read_netcdf(path: Path) -> LoadRecord:
+def _read_netcdf(path: Path, variable: str = "f0") -> LoadRecord:
     import xarray as xr  # noqa: PLC0415  (only NetCDF loads need xarray; CSV users do not pay its import)
 
     try:
@@ -703,13 +703,13 @@ def _read_netcdf(path: Path) -> LoadRecord:
     except (OSError, ValueError, TypeError) as exc:
         raise InputError(f"{path}: cannot be read as NetCDF ({exc})") from exc
     with ds:
-        if "f0" not in ds.variables:
-            raise InputError(f"{path}: no variable 'f0' (edgewise modal load, N); found {sorted(ds.variables)}")
+        if variable not in ds.variables:
+            raise InputError(f"{path}: no variable {variable!r} (edgewise modal load, N); found {sorted(ds.variables)}")
         time_name = next((n for n in ("t", "time") if n in ds.variables), None)
         if time_name is None:
             raise InputError(f"{path}: no time variable 't' or coordinate 'time' (s); found {sorted(ds.variables)}")
         arrays = {}
-        for name, unit_ok, unit in ((time_name, _SECONDS, "s"), ("f0", ("N", "newton", "newtons"), "N")):
+        for name, unit_ok, unit in ((time_name, _SECONDS, "s"), (variable, ("N", "newton", "newtons"), "N")):
             var = ds[name]
             if var.ndim != 1:
                 raise InputError(f"{path}: variable {name} must be 1-D; got dimensions {var.dims}")
@@ -723,9 +723,9 @@ def _read_netcdf(path: Path) -> LoadRecord:
             if bad.size:
                 raise InputError(f"{path}: variable {name}, index {bad[0]}: must be finite; got {values[bad[0]]}")
             arrays[name] = values
-        t, f0 = arrays[time_name], arrays["f0"]
+        t, f0 = arrays[time_name], arrays[variable]
         if t.size != f0.size:
-            raise InputError(f"{path}: variable {time_name} has {t.size} values but f0 has {f0.size}")
+            raise InputError(f"{path}: variable {time_name} has {t.size} values but {variable} has {f0.size}")
         if t.size < 2:
             raise InputError(f"{path}: {t.size} sample(s); a load needs at least 2")
         problem = _time_problem(t)
@@ -751,7 +751,7 @@ def _read_netcdf(path: Path) -> LoadRecord:
     )
 
 
-def read_load(path: str | os.PathLike) -> LoadRecord:
+def read_load(path: str | os.PathLike, variable: str = "f0") -> LoadRecord:
     """Read an edgewise modal load from CSV (``.csv``) or NetCDF (``.nc``).
 
     CSV: the load CSV format of this module's docstring (``#`` comment lines, the header ``t,f0``, one
@@ -769,6 +769,8 @@ def read_load(path: str | os.PathLike) -> LoadRecord:
     ----------
     path : str or os.PathLike
         The file.
+    variable : str
+        NetCDF only: the load's variable (default ``f0``; e.g. ``f0aero_1`` of a `rollersim loads` file).
 
     Returns
     -------
@@ -788,7 +790,11 @@ def read_load(path: str | os.PathLike) -> LoadRecord:
         raise InputError(f"{p}: unsupported load file type {p.suffix!r}; expected .csv or .nc")
     if not p.is_file():
         raise InputError(f"{p}: load file does not exist")
-    return _read_csv(p) if suffix == ".csv" else _read_netcdf(p)
+    if suffix == ".csv":
+        if variable != "f0":
+            raise InputError(f"{p}: a CSV load has the one column f0; variable = {variable!r} applies to NetCDF")
+        return _read_csv(p)
+    return _read_netcdf(p, variable)
 
 
 # Samples formatted per write: bounds the text held in memory to a few MB on any record length.

@@ -34,7 +34,8 @@ def resolve_load(
 
     ``"turbine"``: blade 1's edgewise modal load of the 13-DOF turbine in turbulence at `V0` (m/s, default 15)
     and intensity `I` (-, default 0.1), `seed`, `t_end` s at `dt` s, from the cache of
-    `rollersim.wind.loads.turbine_load` (generated on the first call).
+    `rollersim.wind.loads.turbine_load` (generated on the first call), its aerodynamic part
+    (`rollersim.wind.loads.DEFAULT_PART`).
     """
     if isinstance(load, LoadRecord):
         return load

@@ -26,7 +26,7 @@ import hashlib
 import json
 import os
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from rollersim.validation import InputError, check_range
@@ -235,8 +235,25 @@ def cached_loads(spec: LoadSpec, *, progress: Callable[[int, int], None] | None 
     return path
 
 
-def turbine_load(spec: LoadSpec, *, progress: Callable[[int, int], None] | None = None):
-    """Blade 1's edgewise modal load of `spec` as a `rollersim.LoadRecord`, from the cache (generated once)."""
+#: The parts of blade 1's edgewise modal load a study may take: the whole f0 or its aerodynamic part.
+PARTS = {"total": "f0", "aero": "f0aero_1"}
+#: The part `simulate`, `optimize` and the paper's studies take: the aerodynamic one, the paper's reading of
+#: its f0 (`rollersim.studies.common.LOAD_PART_WHY`).
+DEFAULT_PART = "aero"
+
+
+def turbine_load(spec: LoadSpec, *, part: str = DEFAULT_PART, progress: Callable[[int, int], None] | None = None):
+    """Blade 1's edgewise modal load of `spec` as a `rollersim.LoadRecord`, from the cache (generated once).
+
+    `part` ``"total"`` is f0_1 (every term the 2-DOF model lacks, `rollersim.turbine.channels.F0_DEFINITION`),
+    ``"aero"`` its aerodynamic part f0aero_1 alone (the notes' §9 reading of the paper's f0, without gravity
+    and the inertial coupling); both come from the same cached run.
+    """
     from rollersim.loads import read_load  # noqa: PLC0415
 
-    return read_load(cached_loads(spec, progress=progress))
+    if part not in PARTS:
+        raise InputError(f"part = {part!r}; allowed: {', '.join(PARTS)}")
+    record = read_load(cached_loads(spec, progress=progress), variable=PARTS[part])
+    if part == "total":
+        return record
+    return replace(record, label=f"{record.label}, aerodynamic part", meta={**record.meta, "part": part})

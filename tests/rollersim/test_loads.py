@@ -325,6 +325,21 @@ def test_read_netcdf_time_dimension(tmp_path):
     assert r.synthetic is False
 
 
+def test_read_netcdf_another_variable(tmp_path):
+    path = tmp_path / "two.nc"
+    t = 0.1 * np.arange(20)
+    xr.Dataset({"f0": ("t", np.sin(t)), "f0aero_1": ("t", np.cos(t), {"units": "N"})}, coords={"t": t}).to_netcdf(
+        path, engine="scipy"
+    )
+    np.testing.assert_array_equal(read_load(path, variable="f0aero_1").f0, np.cos(t))
+    with pytest.raises(InputError, match="no variable 'f0_9'"):
+        read_load(path, variable="f0_9")
+    csv = tmp_path / "one.csv"
+    csv.write_text("t,f0\n0,1\n0.1,2\n")
+    with pytest.raises(InputError, match="a CSV load has the one column f0"):
+        read_load(csv, variable="f0aero_1")
+
+
 @pytest.mark.parametrize(
     ("make", "match"),
     [

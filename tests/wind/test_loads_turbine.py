@@ -77,7 +77,7 @@ def test_second_call_reuses_the_cached_file_and_a_changed_argument_regenerates(c
     first = wl.cached_loads(spec)
     stamp = first.stat().st_mtime_ns
     assert len(counted) == 1
-    again = wl.turbine_load(spec)
+    again = wl.turbine_load(spec, part="total")
     assert len(counted) == 1  # reused, not recomputed
     assert first.stat().st_mtime_ns == stamp
     assert again.label == read_load(first).label
@@ -85,6 +85,20 @@ def test_second_call_reuses_the_cached_file_and_a_changed_argument_regenerates(c
     assert len(counted) == 2
     assert other != first
     assert not np.array_equal(read_load(other).f0, again.f0)  # another field, another load
+
+
+def test_the_aero_part_is_f0aero_1_of_the_same_cached_run(counted):
+    spec = wl.LoadSpec(**SHORT)
+    path = wl.cached_loads(spec)
+    aero, total = wl.turbine_load(spec), wl.turbine_load(spec, part="total")
+    assert len(counted) == 1  # both parts come from one run
+    with xr.open_dataset(path, engine="scipy", decode_times=False) as ds:
+        np.testing.assert_array_equal(aero.f0, ds["f0aero_1"].values)
+        np.testing.assert_array_equal(total.f0, ds["f0_1"].values)
+    assert aero.label.endswith("aerodynamic part")
+    assert aero.meta["part"] == "aero"
+    with pytest.raises(wl.InputError, match="part = 'gravity'; allowed: total, aero"):
+        wl.turbine_load(spec, part="gravity")
 
 
 def test_a_changed_model_regenerates(counted, monkeypatch):

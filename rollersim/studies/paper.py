@@ -1,0 +1,185 @@
+"""``rollersim paper``: every study of Sections 4.1–4.3 in one run, and the report beside the paper's numbers.
+
+`run` calls the studies in `STUDIES` order on one `Context` (the Fig. 7 optimum, computed first, feeds the
+later ones), then writes ``report.md`` (a table per study: the paper's value, rollersim's per preset, the
+difference and a note), ``results.json`` (the same numbers) and the figures, as one `OutputSet`. The sweeps
+keep their stores in ``cache_dir()/paper`` and the turbine loads theirs in ``cache_dir()/loads``, so a
+killed run resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from rollersim.studies.common import (
+    FULL,
+    LOAD_PART,
+    LOAD_PART_WHY,
+    PRESETS,
+    QUICK,
+    Comparison,
+    Context,
+    Size,
+    StudyResult,
+)
+
+#: The studies in the order they run: (key, "module:function").
+STUDIES = (
+    ("fig7_fig8", "rollersim.studies.design:fig7_fig8"),
+    ("fig9_fig10", "rollersim.studies.position:fig9_fig10"),
+    ("fig11", "rollersim.studies.performance:fig11"),
+    ("fig12_13", "rollersim.studies.wind_conditions:fig12_13"),
+    ("table2", "rollersim.studies.rotor_speed:table2"),
+    ("fig14", "rollersim.studies.wind_conditions:fig14"),
+    ("fig15_table3", "rollersim.studies.turbine16:fig15_table3"),
+)
+#: Estimated size of the output set (bytes): about 20 figures of a few hundred kB and the report.
+_EXPECTED_BYTES = 8_000_000
+
+
+def study_function(key: str) -> Callable[[Context], StudyResult]:
+    """The function of the study `key` (`STUDIES`)."""
+    module, name = dict(STUDIES)[key].split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def _fmt(value: float | None, unit: str) -> str:
+    if value is None:
+        return "—"
+    if unit == "%":
+        return f"{value:.2f}"
+    return f"{value:.4g}"
+
+
+def comparison_table(comparisons: list[Comparison]) -> str:
+    """A Markdown table: quantity, unit, paper, then rollersim's value and its difference per key, note."""
+    keys: list[str] = []
+    for c in comparisons:
+        keys += [k for k in c.ours if k not in keys]
+    head = ["quantity", "unit", "paper"]
+    for k in keys:
+        head += [f"rollersim ({k})", "Δ"]
+    lines = ["| " + " | ".join([*head, "source", "note"]) + " |", "|" + "---|" * (len(head) + 2)]
+    for c in comparisons:
+        cells = [c.quantity, c.unit, _fmt(c.paper, c.unit)]
+        for k in keys:
+            value = _fmt(c.ours.get(k), c.unit)
+            if k in c.mean:
+                value += f" (seeds {_fmt(c.mean[k], c.unit)} ± {_fmt(c.spread.get(k), c.unit)})"
+            elif k in c.spread:
+                value += f" ± {_fmt(c.spread[k], c.unit)}"
+            cells += [value, _fmt(c.difference(k), c.unit)]
+        lines.append("| " + " | ".join([*cells, c.source, c.note]) + " |")
+    return "\n".join(lines)
+
+
+def report(results: list[StudyResult], ctx: Context, wall_s: float) -> str:
+    """The Markdown report of a run."""
+    size = ctx.size
+    parts = [
+        "# rollersim: the studies of Zhang et al. (2014), Sections 4.1–4.3, beside the paper's numbers",
+        "",
+        f"Size **{size.name}**: records of {size.t:g} s, Fig. 7 grid {size.grid} × {size.grid}, Figs. 9–10 grid "
+        f"{size.position_grid} × {size.position_grid} at {size.n_x0} + 3 positions, seeds "
+        f"{', '.join(map(str, size.seeds))} for the realisation scatter. Presets: {', '.join(ctx.presets)} "
+        "(`paper`: Table 1; `nrel5mw`: rollersim's own modal analysis of the NREL 5 MW blade). "
+        f"Wall time {wall_s:.0f} s.",
+        "",
+        "rollersim's value is that of seed 1; where the realisation scatter was run, '(seeds m ± s)' gives the "
+        "mean and standard deviation over the seeds. Δ is rollersim's seed-1 value minus the paper's. The paper's "
+        "numbers come from one turbulence realisation: read a difference against that spread.",
+        "",
+        f"**Loads.** Every study runs on blade 1's edgewise modal load from the 13-DOF turbine in turbulence "
+        f"(`rollersim.wind.loads`), part `{LOAD_PART}`. {LOAD_PART_WHY}",
+        "",
+        "| study | wall time (s) |",
+        "|---|---|",
+        *(f"| {r.title} | {r.seconds:.1f} |" for r in results),
+        "",
+    ]
+    for r in results:
+        parts += [f"## {r.title}", "", comparison_table(r.comparisons), ""]
+        parts += [f"![{name}]({name})" for name in r.figures]
+        parts += ["", r.text, ""] if r.text else [""]
+    return "\n".join(parts)
+
+
+def run(
+    out: str | Path = "rollersim-paper",
+    *,
+    quick: bool = False,
+    presets: tuple[str, ...] = PRESETS,
+    only: tuple[str, ...] | None = None,
+    progress: bool = False,
+    size: Size | None = None,
+    store_root: str | Path | None = None,
+) -> list[StudyResult]:
+    """Run the studies and write figures, ``report.md`` and ``results.json`` into the folder `out`.
+
+    Parameters
+    ----------
+    out : path
+        The output folder (one `OutputSet`: replaced as a whole, nothing half-written on failure).
+    quick : bool
+        The reduced size of CI (`QUICK`): shorter records, coarser grids, two seeds; the same code.
+    presets : tuple of str
+        Blade presets.
+    only : tuple of str, optional
+        Study keys to run (`STUDIES`); default all.
+    progress : bool
+        Stage lines and progress bars on stderr.
+    size : Size, optional
+        Overrides `quick` (tests).
+    store_root : path, optional
+        Where the sweep stores live (default ``cache_dir()/paper``).
+
+    Returns
+    -------
+    list of StudyResult
+    """
+    from rollersim.outputs import OutputSet  # noqa: PLC0415
+    from rollersim.validation import InputError  # noqa: PLC0415
+
+    keys = [k for k, _ in STUDIES] if only is None else list(only)
+    unknown = [k for k in keys if k not in dict(STUDIES)]
+    if unknown or not keys:
+        raise InputError(f"studies {unknown or keys!r}; allowed: {', '.join(k for k, _ in STUDIES)}")
+    size = size or (QUICK if quick else FULL)
+    t_start = time.perf_counter()
+    with OutputSet(out, command="paper", expected_bytes=_EXPECTED_BYTES) as outset:
+        ctx = Context(outset.folder, size, presets=presets, store_root=store_root, progress=progress)
+        results = []
+        for key in keys:
+            ctx.say(f"study {key} ...")
+            t0 = time.perf_counter()
+            result = study_function(key)(ctx)
+            result.seconds = time.perf_counter() - t0
+            ctx.say(f"study {key}: {result.seconds:.1f} s")
+            results.append(result)
+        wall = time.perf_counter() - t_start
+        outset.path("report.md").write_text(report(results, ctx, wall), encoding="utf-8")
+        record = {
+            "size": size.__dict__,
+            "presets": list(presets),
+            "load_part": LOAD_PART,
+            "wall_s": wall,
+            "studies": [
+                {
+                    "key": r.key,
+                    "title": r.title,
+                    "seconds": r.seconds,
+                    "figures": r.figures,
+                    "comparisons": [c.as_dict() for c in r.comparisons],
+                }
+                for r in results
+            ],
+        }
+        outset.path("results.json").write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+        for r in results:
+            for name in r.figures:
+                outset.path(name)
+    return results
