@@ -59,6 +59,8 @@ _MAX_STEP = 0.1
 _TRIM_PITCH_MAX = math.radians(45)
 #: Below this tangential inflow (m/s) λ_r is floored in the in-loop residual (parked rotor: φ0 → π/2).
 _MIN_VY = 1e-3
+#: Lower limit of Ning's k in the in-loop induction update (-): a = k/(1+k) ≥ −1, clear of its pole at k = −1.
+_MIN_K = -0.5
 
 
 @dataclass(frozen=True)
@@ -180,6 +182,12 @@ class BEM:
         if opt.hub_loss:
             F = F * 2 / math.pi * ca.acos(ca.exp(-B / 2 * (r - Rh) / (Rh * ca.fabs(s))))
         kk = sigma * cn / (4 * F * s * s)
+        if windmill_only:
+            # In reverse or near-zero axial flow (gusts of I = 0.35 reach V < 0 at some stations) φ sits at the
+            # bracket's lower end, where cn < 0 makes k large and negative and a = k/(1+k) crosses its pole at
+            # k = −1: the update then returns inf and the turbine diverges. Momentum theory holds nothing there;
+            # k ≥ −1/2 (a ≥ −1) keeps a finite and leaves every windmill state (k > 0) unchanged.
+            kk = ca.fmax(kk, _MIN_K)
         kp = sigma * ct / (4 * F * s * c) if opt.tangential_induction else 0
         # Buhl's correction for k > 2/3 (a > 0.4), continuous with momentum theory there for F = 1.
         g1 = 2 * F * kk - (10 / 9 - F)

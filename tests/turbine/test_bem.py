@@ -172,6 +172,24 @@ def test_in_loop_induction_converges_from_any_start_in_the_bracket(bem):
             assert np.abs(phi - target).max() < 1e-9, (V, start)
 
 
+def test_in_loop_induction_stays_finite_in_reverse_and_still_air(bem):
+    # Gusts of I = 0.35 drive the axial wind at some stations through zero (down to about -4 m/s); the update
+    # must return finite a, a' there from any φ0 in the bracket, or the turbine run diverges.
+    induction = bem.induction_function()
+    for V in (-4.0, -1.0, 0.0, 0.3):
+        for pitch in (0.0, math.radians(10.0)):
+            vx0, vy0, pitches = element_inputs(bem, V, OMEGA_RATED, pitch)
+            for start in (1e-6, 1e-3, 0.3, math.pi / 2):
+                phi = np.full(3 * bem.n, start)
+                for _ in range(5):
+                    phi_next, a, ap = (np.asarray(v).ravel() for v in induction(phi, vx0, vy0, pitches))
+                    assert np.isfinite(phi_next).all()
+                    assert np.isfinite(a).all()
+                    assert np.isfinite(ap).all()
+                    assert a.min() >= -1.0  # a = k/(1+k) with k ≥ -1/2
+                    phi = phi_next
+
+
 def test_structural_velocity_gives_aerodynamic_damping(bem):
     loads = bem.loads_function()
     V, Om, th = 11.4, OMEGA_RATED, 0.0
