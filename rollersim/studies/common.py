@@ -51,6 +51,15 @@ LOAD_PART_WHY = (
 )
 
 
+#: Why the `nrel5mw` preset reduces less than the `paper` preset on the same load: measured facts, not a fit.
+NREL5MW_NOTE = (
+    "nrel5mw is rollersim's own modal analysis of the blade: k0 = 6.99e4 N/m and ω0 = 7.015 rad/s against "
+    "Table 1's 5.8e4 N/m and 6.679 rad/s, the turbine's own edgewise mode, on a load whose resonant content "
+    "peaks at the coupled edgewise frequency (6.88 rad/s); it responds less to the same load and the damper "
+    "removes less of it"
+)
+
+
 @dataclass(frozen=True)
 class Size:
     """How big the studies are: the full size reproduces the paper, `QUICK` is the same code, smaller.
@@ -79,7 +88,7 @@ class Size:
     seeds: tuple[int, ...]
 
 
-FULL = Size("full", t=600.0, grid=41, position_grid=21, n_x0=12, seeds=(1, 2, 3, 4, 5))
+FULL = Size("full", t=600.0, grid=41, position_grid=15, n_x0=12, seeds=(1, 2, 3, 4, 5))
 QUICK = Size("quick", t=150.0, grid=11, position_grid=7, n_x0=4, seeds=(1, 2))
 
 

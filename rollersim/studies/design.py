@@ -10,7 +10,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from rollersim.studies.common import MASS_RATIOS, X0, Comparison, Context, StudyResult, over_seeds, percent
+from rollersim.studies.common import (
+    MASS_RATIOS,
+    NREL5MW_NOTE,
+    X0,
+    Comparison,
+    Context,
+    StudyResult,
+    over_seeds,
+    percent,
+)
 
 #: Fig. 7 caption (Zhang et al. 2014): per mass ratio, ωd/ω0, μ, η (%), Re (m) at the optimum.
 PAPER_OPTIMA = {
@@ -159,7 +168,7 @@ def fig7_fig8(ctx: Context) -> StudyResult:
     for mr, (fr_p, mu_p, eta_p, re_p) in PAPER_OPTIMA.items():
         row(
             f"η at the grid optimum, m = {mr:g} m0", "%", eta_p, lambda p, mr=mr: percent(ctx.optimum(p, mr)["eta"]),
-            lambda p, mr=mr: 100 * scatter[p][mr]["eta"],
+            lambda p, mr=mr: 100 * scatter[p][mr]["eta"], NREL5MW_NOTE if "nrel5mw" in ctx.presets else "",
         )  # fmt: skip
         row(
             f"ωd/ω0 at the optimum, m = {mr:g} m0", "-", fr_p, lambda p, mr=mr: ctx.optimum(p, mr)["freq_ratio"],

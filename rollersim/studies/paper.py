@@ -73,8 +73,21 @@ def comparison_table(comparisons: list[Comparison]) -> str:
             elif k in c.spread:
                 value += f" ± {_fmt(c.spread[k], c.unit)}"
             cells += [value, _fmt(c.difference(k), c.unit)]
-        lines.append("| " + " | ".join([*cells, c.source, c.note]) + " |")
+        lines.append("| " + " | ".join([*cells, c.source, c.note or scatter_note(c)]) + " |")
     return "\n".join(lines)
+
+
+def scatter_note(c: Comparison) -> str:
+    """Where a row has no note of its own: its difference from the paper in standard deviations of the seeds."""
+    ratios = {}
+    for k, sd in c.spread.items():
+        diff = c.difference(k)
+        if diff is not None and sd > 0:
+            ratios[k] = abs(diff) / sd
+    if not ratios:
+        return ""
+    text = "; ".join(f"{k}: Δ = {r:.1f} s.d." for k, r in ratios.items()) + " of the seed scatter"
+    return text + (" (within 2 s.d.: the realisation explains it)" if max(ratios.values()) <= 2 else "")
 
 
 def report(results: list[StudyResult], ctx: Context, wall_s: float) -> str:

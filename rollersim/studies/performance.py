@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rollersim.studies.common import MASS_RATIO, X0, Comparison, Context, StudyResult, over_seeds, percent
+from rollersim.studies.common import MASS_RATIO, NREL5MW_NOTE, X0, Comparison, Context, StudyResult, over_seeds, percent
 
 #: Section 4.2 (Zhang et al. 2014), Fig. 11: maximum and std of q without/with the damper (m), max |θ| (rad),
 #: the edgewise peak (rad/s).
@@ -102,9 +102,9 @@ def fig11(ctx: Context) -> StudyResult:
         ("max of q without damper", "m", "max0", ""),
         ("max of q with damper", "m", "max", ""),
         ("reduction of the max", "%", "max_reduction", ""),
-        ("σq,0 (std without damper)", "m", "std0", "see 'Loads' above: the aerodynamic f0"),
+        ("σq,0 (std without damper)", "m", "std0", "the aerodynamic f0 (see Loads above)"),
         ("σq (std with damper)", "m", "std", ""),
-        ("η (eq. 25)", "%", "eta", ""),
+        ("η (eq. 25)", "%", "eta", NREL5MW_NOTE if "nrel5mw" in ctx.presets else ""),
         ("max |θ|", "rad", "theta_max", ""),
         ("edgewise peak of |Q(ω)| without damper", "rad/s", "peak", "ω0 of the preset (paper 6.679 rad/s)"),
     )

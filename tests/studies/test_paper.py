@@ -25,7 +25,11 @@ def test_table_shows_paper_ours_difference_and_spread():
     assert lines[0].startswith("| quantity | unit | paper | rollersim (paper) | Δ | rollersim (nrel5mw) | Δ |")
     assert lines[2] == "| η | % | 31.84 | 27.35 ± 4.26 | -4.49 | 14.30 | -17.54 | Fig. 7 | seed 1 |"
     assert lines[3] == "| local maximum | - | — | 0.97 | — | — | — |  |  |"
-    assert lines[4] == "| σ | m | 0.1684 | 0.15 (seeds 0.16 ± 0.012) | -0.0184 | — | — |  |  |"
+    # No note of its own: the difference in seed standard deviations, 0.0184 / 0.012 = 1.5.
+    assert lines[4] == (
+        "| σ | m | 0.1684 | 0.15 (seeds 0.16 ± 0.012) | -0.0184 | — | — |  | paper: Δ = 1.5 s.d. of the seed "
+        "scatter (within 2 s.d.: the realisation explains it) |"
+    )
 
 
 def test_unknown_study_is_refused_before_anything_is_written(tmp_path):
