@@ -9,8 +9,8 @@ For every model the emitter writes, into ``generated/``:
 
 Functions, for each variant ``v`` (``""`` or e.g. ``"smooth"``, which suffixes ``_v``):
 
-* ``{model}_xdot{_v}(x, u, t, p) -> xdot``: the first-order ODE ẋ = [q̇; M⁻¹f], M solved numerically
-  (`casadi.solve`) inside the function, never inverted symbolically;
+* ``{model}_xdot{_v}(x, u, t, p) -> xdot``: the first-order ODE ẋ = [q̇; M⁻¹f], M factorised numerically
+  inside the function (`casadi.solve`, or the sparse LDLᵀ of `_ldl_solve`), never inverted symbolically;
 * ``{model}_f{_v}(x, u, t, p) -> f`` and ``{model}_M(x, t, p) -> M`` (M is the same for all variants);
 * ``{model}_energy(x, t, p) -> (T, U, h)``: energies and the Jacobi integral h = Σq̇∂L/∂q̇ − L;
 * ``{model}_coeffs{_v}(p) -> c`` and ``{model}_xdot_coeffs{_v}(x, u, t, p, c) -> xdot``: the same ẋ with
@@ -210,6 +210,56 @@ def _monomial_groups(e: sp.Expr, params: frozenset) -> tuple[tuple[sp.Expr, sp.E
     return tuple(groups.items())
 
 
+@cache
+def horner(expr: sp.Expr, coefficients: frozenset) -> sp.Expr:
+    """A sum of coefficient × monomial terms (`hoist`'s form) as a greedy multivariate Horner scheme.
+
+    The factor shared by most terms is taken out, x·(Σ of those terms / x) + (the others), recursively: each
+    factor of a monomial is then multiplied once per group instead of once per term. `coefficients` are the
+    symbols that stay with their term (the hoisted ``coef_i``); every other factor, state or function of
+    the state, is a variable of the scheme. Ties go to the least factor in SymPy's canonical order, so the
+    result does not depend on hashing. The value is the same polynomial, rounded differently: turbine16's M
+    and f take 15 % fewer instructions. Cached: the variants of a model share most rows.
+    """
+    terms = []
+    for term in sp.Add.make_args(expr):
+        coef, powers = [], {}
+        for factor in sp.Mul.make_args(term):
+            base, expo = factor.as_base_exp()
+            if factor.is_number or factor in coefficients:
+                coef.append(factor)
+            elif expo.is_Integer and expo > 0:
+                powers[base] = powers.get(base, 0) + int(expo)
+            else:
+                powers[factor] = powers.get(factor, 0) + 1
+        terms.append((sp.Mul(*coef), powers))
+    return _horner(terms)
+
+
+def _horner(terms: list[tuple[sp.Expr, dict]]) -> sp.Expr:
+    out = []
+    while terms:
+        count: dict[sp.Expr, int] = {}
+        for _, powers in terms:
+            for v in powers:
+                count[v] = count.get(v, 0) + 1
+        top = max(count.values(), default=0)
+        if top < 2:
+            out += [c * sp.Mul(*(v**k for v, k in powers.items())) for c, powers in terms]
+            break
+        var = min((v for v, k in count.items() if k == top), key=sp.default_sort_key)
+        inner, rest = [], []
+        for c, powers in terms:
+            if var in powers:
+                reduced = {v: k - (v == var) for v, k in powers.items()}
+                inner.append((c, {v: k for v, k in reduced.items() if k}))
+            else:
+                rest.append((c, powers))
+        out.append(var * _horner(inner))
+        terms = rest
+    return sp.Add(*out)
+
+
 def harmonics(
     exprs: list[sp.Expr], t: sp.Symbol, params: set[sp.Symbol]
 ) -> tuple[list[tuple[sp.Expr, sp.Expr]], list[sp.Expr]]:
@@ -251,23 +301,74 @@ def _matrix(exprs: list[ca.SX], rows: int, cols: int) -> ca.SX:
     return ca.vertcat(*[ca.horzcat(*exprs[i * cols : (i + 1) * cols]) for i in range(rows)])
 
 
-def _scaled_solve(M: ca.SX, f: ca.SX) -> ca.SX:
-    """M⁻¹f with symmetric diagonal scaling: D M D y = D f, x = D y, D = diag(M)^(-1/2).
+def _elimination_order(pattern: list[list[bool]]) -> list[int]:
+    """Greedy minimum-degree elimination order of a symmetric sparsity pattern (ties: lowest index first).
 
-    CasADi's symbolic solve does not pivot; on the turbine's M (entries from ~1e2 kg to ~1e7 kg m²,
-    cond ≈ 1e6) it loses 5 digits (1e-10 relative against a 40-digit solve), with the scaling (cond ≈ 40)
-    it keeps 1e-15, for 8 % more instructions. M is positive definite, so its diagonal is positive.
+    On the turbine's M (blade and roller DOFs coupled to their own blade and to the hub DOFs only) it
+    eliminates the blade and roller DOFs first, so that the fill stays in the 7 × 7 hub block.
     """
-    d = 1 / ca.sqrt(ca.diag(M))
-    return d * ca.solve(M * (d @ d.T), d * f)
+    adj = {i: {j for j, nz in enumerate(row) if nz and j != i} for i, row in enumerate(pattern)}
+    order = []
+    while adj:
+        k = min(adj, key=lambda i: (len(adj[i]), i))
+        neighbours = adj.pop(k)
+        for i in neighbours:
+            adj[i] |= neighbours - {i}
+            adj[i].discard(k)
+        order.append(k)
+    return order
+
+
+def _ldl_solve(M: ca.SX, f: ca.SX) -> ca.SX:
+    """M⁻¹f by a sparse LDLᵀ factorisation of the symmetric positive definite M, as straight-line code.
+
+    A numerical factorisation inside the function (M is never inverted symbolically): structural zeros of
+    M are skipped and the pivots follow `_elimination_order`, so for turbine16 the solve takes 1.0k
+    instructions instead of 7.4k for CasADi's dense symbolic solve with diagonal scaling. Without pivoting
+    LDLᵀ is backward stable on a positive definite matrix, and its rounding error is that of the
+    diagonally scaled matrix (van der Sluis: Cholesky is invariant under diagonal scaling), cond ≈ 40 for
+    the turbine's M against cond ≈ 1e6 unscaled: the accelerations agree with a 40-digit solve to 3e-15
+    (LAPACK's partial-pivoting LU: 8e-14) without a scaling step.
+    Only the upper triangle of M is read.
+    """
+    n = M.size1()
+    pattern = [[not M[min(i, j), max(i, j)].is_zero() for j in range(n)] for i in range(n)]
+    order = _elimination_order(pattern)
+    a = {(i, j): M[i, j] for i in range(n) for j in range(i, n) if pattern[i][j]}  # upper triangle, i ≤ j
+    done: set[int] = set()
+    inv_d, L = {}, {}
+    for k in order:
+        done.add(k)
+        inv_d[k] = 1 / a[k, k]
+        col = {i: a[min(i, k), max(i, k)] for i in range(n) if i not in done and pattern[i][k]}
+        L[k] = {i: v * inv_d[k] for i, v in col.items()}
+        rows = sorted(col)
+        for ii, i in enumerate(rows):
+            for j in rows[ii:]:
+                key = (min(i, j), max(i, j))
+                update = L[k][i] * col[j]
+                a[key] = a[key] - update if key in a else -update
+                pattern[i][j] = pattern[j][i] = True
+    y = [f[i] for i in range(n)]
+    for k in order:  # L z = f
+        for i, lik in L[k].items():
+            y[i] = y[i] - lik * y[k]
+    for k in order:  # D w = z
+        y[k] = y[k] * inv_d[k]
+    for k in reversed(order):  # Lᵀ x = w
+        for i, lik in L[k].items():
+            y[k] = y[k] - lik * y[i]
+    return ca.vertcat(*y)
 
 
 def build_functions(spec: ModelSpec) -> list[ca.Function]:
     """The model's CasADi Functions (see module docstring), in a fixed order.
 
-    ``spec.options["solve"] == "scaled"`` solves M q̈ = f with diagonal scaling (`_scaled_solve`).
+    ``spec.options["solve"] == "ldl"`` solves M q̈ = f by the sparse LDLᵀ of `_ldl_solve`, otherwise by
+    CasADi's symbolic solve. ``spec.options["evaluation"] == "horner"`` evaluates the hoisted M and f
+    of ``xdot_coeffs`` and ``xdot_harmonic`` by `horner`.
     """
-    solve = _scaled_solve if spec.options.get("solve") == "scaled" else ca.solve
+    solve = _ldl_solve if spec.options.get("solve") == "ldl" else ca.solve
     sys0 = spec.default
     n = len(sys0.q)
     nx, nu, npar = len(spec.states), len(spec.inputs), len(spec.params)
@@ -296,6 +397,8 @@ def build_functions(spec: ModelSpec) -> list[ca.Function]:
             raise ValueError(f"{spec.name}: M or f depend on {names}, which are not in the parameter vector")
         coefs, reduced = hoist([*eom.M, *eom.f], set(system.params))
         csyms = [sp.Symbol(f"coef_{i}", real=True) for i in range(len(coefs))]
+        if spec.options.get("evaluation") == "horner":
+            reduced = [horner(e, frozenset(csyms)) for e in reduced]
         c = ca.SX.sym("c", len(coefs))
         coeffs = ca.Function(
             f"{spec.name}_coeffs{suffix}", [p], [ca.cse(ca.vertcat(*translate(coefs, leaves)))], ["p"], ["c"]

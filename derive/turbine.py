@@ -375,11 +375,12 @@ class _Kinematics:
     def rotor_velocity(self, R_CN, p, p_dot):
         """Velocity, in coned blade axes, of the point at p (blade axes) moving at ṗ relative to them.
 
-        v = R_CNᵀ (v_T + ω_N × ρ_H) + ω_C × p + ṗ with ω_C = R_CNᵀ ω_N + ψ̇ R2(cone) e1 (notes §2).
+        v = R_CNᵀ (v_T + ω_N × ρ_H) + ω_C × p + ṗ with ω_C = R_CNᵀ ω_N + ψ̇ R2(cone) e1 (notes §2), where
+        R2(cone) e1 = (cos cone, 0, −sin cone) is the shaft axis in coned blade axes.
         """
         v_H = self.fixed_point_velocity(self.rho_H)
         RT = _tr(R_CN)
-        omega_C = _add(_mv(RT, self.omega_N), [self.psi_dot * self.cc, self.alg.zero, self.psi_dot * self.sc])
+        omega_C = _add(_mv(RT, self.omega_N), [self.psi_dot * self.cc, self.alg.zero, -self.psi_dot * self.sc])
         v = _add(_mv(RT, v_H), _cross([self.alg.trunc(x) for x in omega_C], p), p_dot)
         return [self.alg.trunc(x) for x in v]
 
@@ -532,19 +533,31 @@ STATION = (
 )
 
 
-def _station_geometry(coords: tuple[sp.Symbol, ...]):
-    """Exact inertial position, partial velocities and unit vectors e_n, e_t of a blade station."""
+def _selected() -> tuple[sp.Expr, ...]:
+    """The station's blade: its flap and edge coordinates and their rates, selected by the blade index.
+
+    The index selects them by Lagrange weights in it, exactly 1 and 0 at the integers 0, 1, 2 (a symbolic index
+    keeps one Function for all three blades).
+    """
+    weights = [sp.prod([(s_blade - k) / (j - k) for k in range(N_BLADES) if k != j]) for j in range(N_BLADES)]
+    return tuple(
+        sum(wj * dof[j] for j, wj in enumerate(weights))
+        for dof in (QF, QE, [RATE[q] for q in QF], [RATE[q] for q in QE])
+    )
+
+
+def _station_frame():
+    """Kinematics, azimuth and coned blade axes R_CN of the station's blade."""
     kin = _Kinematics(_Exact())
     psi = q12 + 2 * sp.pi * s_blade / N_BLADES
-    R_CN = kin.azimuth_frame(sp.cos(psi), sp.sin(psi))
-    span = {_r: s_r, _Pf: s_phi_f, _Pe: s_phi_e, _Wf: s_w_f, _We: s_w_e}
-    # The blade index selects the station's modal coordinates by Lagrange weights in it, exactly 1 and 0 at
-    # the integers 0, 1, 2 (a symbolic index keeps one Function for all three blades).
-    weights = [sp.prod([(s_blade - k) / (j - k) for k in range(N_BLADES) if k != j]) for j in range(N_BLADES)]
-    qf = sum(wj * QF[j] for j, wj in enumerate(weights))
-    qe = sum(wj * QE[j] for j, wj in enumerate(weights))
-    r, Pf, Pe, Wf, We = (span[s] for s in _SPAN)
-    p = [Pf * qf, -Pe * qe, r - (Wf * qf**2 + We * qe**2) / 2]
+    return kin, kin.azimuth_frame(sp.cos(psi), sp.sin(psi))
+
+
+def _station_geometry(coords: tuple[sp.Symbol, ...]):
+    """Exact inertial position, partial velocities and unit vectors e_n, e_t of a blade station."""
+    kin, R_CN = _station_frame()
+    qf, qe, _, _ = _selected()
+    p = [s_phi_f * qf, -s_phi_e * qe, s_r - (s_w_f * qf**2 + s_w_e * qe**2) / 2]
     pos = sp.Matrix(_add(kin.r_T, _mv(kin.R_N, _add(kin.rho_H, _mv(R_CN, p)))))
     J = pos.jacobian(coords)
     vel = J * sp.Matrix([RATE[s] for s in coords])
@@ -553,8 +566,30 @@ def _station_geometry(coords: tuple[sp.Symbol, ...]):
     return pos, vel, J, e_n, e_t
 
 
+def _station_basis(coords: tuple[sp.Symbol, ...]) -> tuple[sp.Matrix, sp.Matrix]:
+    """Partial velocities along e_n and e_t of a blade station as coefficients of s̃ = (1, r, Φf, Φe, wf, we).
+
+    The velocity in coned blade axes (`_Kinematics.rotor_velocity`, the rate form of `_station_geometry`'s
+    position, exact) is linear in the rates and affine in s̃: row k ≥ 1 is ∂J/∂s̃_k, row 0 is J at s̃ = 0.
+    Taken in blade axes, where e_n and e_t are unit vectors, and unexpanded, the three blades' coefficients
+    cost 1.1k instructions against 2.3k for the inertial Jacobian projected on e_n, e_t at six points a blade.
+    """
+    kin, R_CN = _station_frame()
+    qf, qe, qf_d, qe_d = _selected()
+    p = [s_phi_f * qf, -s_phi_e * qe, s_r - (s_w_f * qf**2 + s_w_e * qe**2) / 2]
+    p_dot = [s_phi_f * qf_d, -s_phi_e * qe_d, -(s_w_f * qf * qf_d + s_w_e * qe * qe_d)]
+    v = kin.rotor_velocity(R_CN, p, p_dot)
+    span = (s_r, s_phi_f, s_phi_e, s_w_f, s_w_e)
+    at_zero = dict.fromkeys(span, 0)
+    out = []
+    for w in (v[0], -v[1]):  # along e_n = C e1 and e_t = −C e2
+        J = [sp.diff(w, RATE[s]) for s in coords]
+        out.append(sp.Matrix([[Ji.xreplace(at_zero) for Ji in J], *([sp.diff(Ji, s) for Ji in J] for s in span)]))
+    return out[0], out[1]
+
+
 def station_functions(with_roller: bool) -> tuple[ExtraFunction, ...]:
-    """``{model}_station``, ``{model}_point`` and ``{model}_rotor`` (see the interface in the README)."""
+    """``{model}_station``, ``{model}_basis``, ``{model}_point`` and ``{model}_rotor`` (the README's interface)."""
     coords = Q16 if with_roller else Q13
     pos, vel, J, e_n, e_t = _station_geometry(coords)
     station = ExtraFunction(
@@ -569,6 +604,15 @@ def station_functions(with_roller: bool) -> tuple[ExtraFunction, ...]:
             ("pos", pos),
         ),
         description="blade station: velocity along e_n, e_t (m/s), partial velocities (1 x ndof), position (m)",
+    )
+    Jn, Jt = _station_basis(coords)
+    basis = ExtraFunction(
+        what="basis",
+        args=("x", "t", "p", "b"),
+        extra_args={"b": STATION[:1]},
+        outputs=(("Jn", Jn), ("Jt", Jt)),
+        description="J_n, J_t of blade b's stations (1 x ndof each) = sum over k of s_k row k, s = (1, r, phi_f, "
+        "phi_e, w_f, w_e)",
     )
     point = ExtraFunction(
         what="point",
@@ -593,7 +637,7 @@ def station_functions(with_roller: bool) -> tuple[ExtraFunction, ...]:
         ),
         description="azimuths (rad), rotor and generator speed relative to the nacelle (rad/s), blade axes",
     )
-    return station, point, rotor
+    return station, basis, point, rotor
 
 
 # ---------------------------------------------------------------- model specs
@@ -638,12 +682,13 @@ def models() -> list[ModelSpec]:
                 "eps_default": EPS_DEFAULT,
                 "order": ORDER,
                 "lagrange": "polynomial",
-                "solve": "scaled",
+                "solve": "ldl",
+                "evaluation": "horner",
             }
             description = "NREL 5 MW turbine with a roller damper in each blade, 16-DOF (Zhang et al. 2014, Sec. 2-3)"
         else:
             variants = {"": turbine_system(False)}
-            options = {"order": ORDER, "lagrange": "polynomial", "solve": "scaled"}
+            options = {"order": ORDER, "lagrange": "polynomial", "solve": "ldl", "evaluation": "horner"}
             description = (
                 "NREL 5 MW turbine, 13-DOF: blade flap/edge, tower top, rotor, generator (Zhang et al. 2014, Sec. 2)"
             )

@@ -13,6 +13,7 @@
  * turbine13_M(x, t, p) -> M
  * turbine13_energy(x, t, p) -> T, U, h
  * turbine13_station(x, t, p, s) -> v_n, v_t, J_n, J_t, pos
+ * turbine13_basis(x, t, p, b) -> Jn, Jt
  * turbine13_point(x, t, p, s) -> pos, vel, J
  * turbine13_rotor(x, t, p) -> psi, Omega, omega_gen, e_n, e_t
  */
@@ -197,6 +198,24 @@ int turbine13_station_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_
 #define turbine13_station_SZ_RES 5
 #define turbine13_station_SZ_IW 0
 #define turbine13_station_SZ_W 0
+int turbine13_basis(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int turbine13_basis_checkout(void);
+void turbine13_basis_release(int mem);
+void turbine13_basis_incref(void);
+void turbine13_basis_decref(void);
+casadi_int turbine13_basis_n_in(void);
+casadi_int turbine13_basis_n_out(void);
+casadi_real turbine13_basis_default_in(casadi_int i);
+const char* turbine13_basis_name_in(casadi_int i);
+const char* turbine13_basis_name_out(casadi_int i);
+const casadi_int* turbine13_basis_sparsity_in(casadi_int i);
+const casadi_int* turbine13_basis_sparsity_out(casadi_int i);
+int turbine13_basis_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int turbine13_basis_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define turbine13_basis_SZ_ARG 4
+#define turbine13_basis_SZ_RES 2
+#define turbine13_basis_SZ_IW 0
+#define turbine13_basis_SZ_W 0
 int turbine13_point(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int turbine13_point_checkout(void);
 void turbine13_point_release(int mem);

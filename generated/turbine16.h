@@ -19,6 +19,7 @@
  * turbine16_xdot_harmonic_smooth(x, u, t, p, c, h) -> xdot
  * turbine16_f_smooth(x, u, t, p) -> f
  * turbine16_station(x, t, p, s) -> v_n, v_t, J_n, J_t, pos
+ * turbine16_basis(x, t, p, b) -> Jn, Jt
  * turbine16_point(x, t, p, s) -> pos, vel, J
  * turbine16_rotor(x, t, p) -> psi, Omega, omega_gen, e_n, e_t
  */
@@ -311,6 +312,24 @@ int turbine16_station_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_
 #define turbine16_station_SZ_RES 5
 #define turbine16_station_SZ_IW 0
 #define turbine16_station_SZ_W 0
+int turbine16_basis(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int turbine16_basis_checkout(void);
+void turbine16_basis_release(int mem);
+void turbine16_basis_incref(void);
+void turbine16_basis_decref(void);
+casadi_int turbine16_basis_n_in(void);
+casadi_int turbine16_basis_n_out(void);
+casadi_real turbine16_basis_default_in(casadi_int i);
+const char* turbine16_basis_name_in(casadi_int i);
+const char* turbine16_basis_name_out(casadi_int i);
+const casadi_int* turbine16_basis_sparsity_in(casadi_int i);
+const casadi_int* turbine16_basis_sparsity_out(casadi_int i);
+int turbine16_basis_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int turbine16_basis_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define turbine16_basis_SZ_ARG 4
+#define turbine16_basis_SZ_RES 2
+#define turbine16_basis_SZ_IW 0
+#define turbine16_basis_SZ_W 0
 int turbine16_point(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int turbine16_point_checkout(void);
 void turbine16_point_release(int mem);

@@ -1,11 +1,11 @@
 """``rollersim bench turbine``: 600 s of turbine16 (and turbine13) + BEM + control in steady wind.
 
-Figures, each measured in this one run: the wall and CPU time of the compiled time loop alone and of the
-whole run (initialisation, loop, output channels), the real-time factor (simulated over wall seconds; the CPU
-figure is what one unshared core gives), the C compile time of the loop and the output function in a fresh
-cache and their reuse from the cache, the loading of the generated artefacts (the cached derivation), and,
-unless `quick`, the cold derivation of turbine16 by `derive.emit` in a subprocess (SymPy stays out of this
-process).
+Figures, each measured in this one run: the wall and CPU time of the compiled time loop alone (the fastest
+of `REPEATS` timings, interleaved between the models) and of the whole run (initialisation, loop, output
+channels), the real-time factor (simulated over wall seconds; the CPU figure is what one unshared core
+gives), the C compile time of the loop and the output function in a fresh cache and their reuse from the
+cache, the loading of the generated artefacts (the cached derivation), and, unless `quick`, the cold
+derivation of turbine16 by `derive.emit` in a subprocess (SymPy stays out of this process).
 """
 
 from __future__ import annotations
@@ -25,6 +25,8 @@ T_BENCH = 600.0
 T_QUICK = 20.0
 #: The issue's target real-time factor on one core.
 TARGET_RTF = 300.0
+#: Timings of each loop, interleaved between the models; the fastest counts (a shared machine only slows down).
+REPEATS = 3
 
 _DERIVE_SNIPPET = """
 import sys, time
@@ -60,17 +62,25 @@ def _loop_time(c, z0: np.ndarray, n_steps: int, dt: float) -> tuple[float, float
     return time.perf_counter() - wall, time.process_time() - cpu
 
 
-def _case(name: str, damper, t_sim: float, dt: float, out: Callable[[str], None]) -> dict:
+def _prepare(damper) -> tuple:
+    """A coupled run at 15 m/s, its initial state, and the time to compile (or load) its loop and outputs (s)."""
     from rollersim.turbine import run  # noqa: PLC0415
 
     c = run.build(15.0, damper=damper)
-    z0 = run.initial_state(c, dt)
+    z0 = run.initial_state(c, 0.01)
     wall0 = time.perf_counter()
     run._compiled(c, "chunk", "compiled")
     run._compiled(c, "observe", "compiled")
-    compile_s = time.perf_counter() - wall0
+    return c, z0, time.perf_counter() - wall0
+
+
+def _row(name: str, case: tuple, loops: list, t_sim: float, dt: float, out: Callable[[str], None]) -> dict:
+    """The figures of one model from its loop timings (the fastest by CPU time counts) and one whole run."""
+    from rollersim.turbine import run  # noqa: PLC0415
+
+    c, _, compile_s = case
     n = round(t_sim / dt)
-    loop_wall, loop_cpu = _loop_time(c, z0, n, dt)
+    loop_wall, loop_cpu = min(loops, key=lambda wc: wc[1])
     wall = time.perf_counter()
     run.run(c, t_sim, dt=dt, t_settle=0.0)
     run_wall = time.perf_counter() - wall
@@ -81,16 +91,18 @@ def _case(name: str, damper, t_sim: float, dt: float, out: Callable[[str], None]
         "compile_s": compile_s,
         "loop_wall_s": loop_wall,
         "loop_cpu_s": loop_cpu,
+        "loop_cpu_all_s": [cpu for _, cpu in loops],
         "run_wall_s": run_wall,
         "rtf_wall": t_sim / loop_wall,
         "rtf_cpu": t_sim / loop_cpu,
         "rtf_run": t_sim / run_wall,
         "us_per_step_cpu": 1e6 * loop_cpu / n,
     }
+    spread = f"; best of {len(loops)}, slowest {max(row['loop_cpu_all_s']):.3f} s" if len(loops) > 1 else ""
     out(
         f"{name}: {t_sim:g} s at dt = {dt:g} s ({n} steps): loop {loop_wall:.3f} s wall ({row['rtf_wall']:.0f}x real "
-        f"time), {loop_cpu:.3f} s CPU ({row['rtf_cpu']:.0f}x, {row['us_per_step_cpu']:.1f} us/step); whole run "
-        f"{run_wall:.3f} s ({row['rtf_run']:.0f}x); compile or cache load {compile_s:.2f} s"
+        f"time), {loop_cpu:.3f} s CPU ({row['rtf_cpu']:.0f}x, {row['us_per_step_cpu']:.1f} us/step{spread}); "
+        f"whole run {run_wall:.3f} s ({row['rtf_run']:.0f}x); compile or cache load {compile_s:.2f} s"
     )
     return row
 
@@ -147,7 +159,7 @@ def turbine(out: Callable[[str], None] = print, quick: bool = False) -> dict:
     out : callable
         Receives one line per figure.
     quick : bool
-        20 s instead of 600 s, no cold derivation or cold compile (for tests).
+        20 s instead of 600 s, one loop timing, no cold derivation or cold compile (for tests).
     """
     from rollersim import params  # noqa: PLC0415
     from rollersim.artefacts import load_model  # noqa: PLC0415
@@ -163,8 +175,14 @@ def turbine(out: Callable[[str], None] = print, quick: bool = False) -> dict:
         result["compile_cold_s"] = _compile_cold(out)
     blade = params.preset("nrel5mw", x0=45.0, x0_origin="hub")
     damper = params.RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031)
-    result["turbine16"] = _case("turbine16", damper, t_sim, 0.01, out)
-    result["turbine13"] = _case("turbine13", None, t_sim, 0.01, out)
+    cases = {"turbine16": _prepare(damper), "turbine13": _prepare(None)}
+    loops: dict[str, list] = {name: [] for name in cases}
+    n = round(t_sim / 0.01)
+    for _ in range(1 if quick else REPEATS):  # interleaved, so that both models see the same load
+        for name, (c, z0, _) in cases.items():
+            loops[name].append(_loop_time(c, z0, n, 0.01))
+    for name, case in cases.items():
+        result[name] = _row(name, case, loops[name], t_sim, 0.01, out)
     if not quick:
         result["derive_cold_s"] = _derive_cold("turbine16", out)
     rtf = result["turbine16"]["rtf_cpu"]

@@ -59,6 +59,8 @@ from rollersim.validation import InputError, check_finite, check_memory, check_r
 
 #: Steps per compiled chunk: a 600-s run at dt = 0.01 s is 59 calls; small enough for a live progress bar.
 CHUNK = 1024
+#: Steps of a chunk's inner loop (`_chunk_function`): 16 columns of p and coefficients, 140 kB for turbine16.
+BLOCK = 16
 #: Start-up time simulated before the record and discarded (s), notes §7.2 ("discard the first 60–100 s"):
 #: from the trimmed start the slowest transient left, the tower's side-side mode (ζ ≈ 1 %, no aerodynamic
 #: damping), decays by e^(−ζ ω t) ≈ 0.55 in 30 s (ζ = 1 %, ω = 2.0 rad/s); the record starts after that.
@@ -371,11 +373,13 @@ def _kinematics_function(c: Coupled, positions: bool = True) -> ca.Function:
 
     A blade point's position p = (Φf qf, −Φe qe, r − ½ wf qf² − ½ we qe²) in the coned blade frame is affine
     in s̃ = (1, r, Φf, Φe, wf, we), and so are its inertial position, velocity and partial velocities (the
-    frames do not depend on the station). ``{model}_station`` is therefore evaluated at the six basis points of
-    each blade only, and station i of blade j is out_i = Σ_k s̃_ik out_jk: exactly the same numbers as
-    mapping the station function over the stations, at a fifth of the operations (6.6k instead of 34k for
-    51 stations). The partial velocities are not expanded per station: the generalised force
-    Q = Σ_i w_i (J_n,iᵀ p_n,i + J_t,iᵀ p_t,i) = Σ_jk J̃_n,jk (Σ_i w_i s̃_ik p_n,i) + … (`_projection`).
+    frames do not depend on the station). ``{model}_basis`` gives the partial velocities J_n, J_t of each
+    blade as their coefficients in s̃ (derived in blade axes, exact), the velocities are v_n = J_n q̇ (the
+    position does not depend on t), and station i of blade j is out_i = Σ_k s̃_ik out_jk: the numbers of
+    ``{model}_station`` mapped over the stations (to rounding), at a seventh of the operations (5.1k, 2.9k
+    without positions, instead of 34k for 51 stations). The positions come from ``{model}_station`` at
+    the six basis points of each blade. The partial velocities are not expanded per station: the generalised force
+    Q = Σ_i w_i (J_n,iᵀ p_n,i + J_t,iᵀ p_t,i) = Σ_jk J̃_n,jk (Σ_i w_i s̃_ik p_n,i) + … (`_virtual_work_fn`).
 
     The station values s̃ are part of the run's parameter vector (`Coupled.unpack`), so that one compiled
     loop serves every rotor speed (the mode shapes depend on it).
@@ -384,36 +388,44 @@ def _kinematics_function(c: Coupled, positions: bool = True) -> ca.Function:
     blade-major; En, Et the unit vectors e_n, e_t of each station's blade. Without `positions` (a wind that
     is uniform in space needs none) pos is zero, which saves a quarter of the operations.
     """
-    st = c.model.function("station")
+    st, basis = c.model.function("station"), c.model.function("basis")
     x, t, p = ca.SX.sym("x", c.nx), ca.SX.sym("t"), ca.SX.sym("p", len(c.p))
     pm, S = c.unpack(p)
     _, _, _, e_n, e_t = c.model.function("rotor")(x, t, pm)
     n = c.bem.n
     vn, vt, pos, En, Et, JnB, JtB = [], [], [], [], [], [], []
     for j in range(3):
-        base = []
-        for k in range(N_BASIS):
-            s = np.zeros(N_BASIS)
-            s[0] = j
-            if k:
-                s[k] = 1.0
-            base.append(st(x, t, pm, ca.DM(s)))
-        coef = [[base[k][o] - (base[0][o] if k else 0) for o in range(5)] for k in range(N_BASIS)]
-        JnB += [coef[k][2].T for k in range(N_BASIS)]
-        JtB += [coef[k][3].T for k in range(N_BASIS)]
+        Jn, Jt = basis(x, t, pm, j)
+        JnB.append(Jn.T)
+        JtB.append(Jt.T)
+        vn_k, vt_k = ca.mtimes(Jn, x[c.nq :]), ca.mtimes(Jt, x[c.nq :])
+        if positions:
+            base = []
+            for k in range(N_BASIS):
+                s = np.zeros(N_BASIS)
+                s[0] = j
+                if k:
+                    s[k] = 1.0
+                base.append(st(x, t, pm, ca.DM(s))[4])
+            pos_k = [base[k] - (base[0] if k else 0) for k in range(N_BASIS)]
         for i in range(j * n, (j + 1) * n):
             s_i = S[:, i]
-            vn.append(sum(s_i[k] * coef[k][0] for k in range(N_BASIS)))
-            vt.append(sum(s_i[k] * coef[k][1] for k in range(N_BASIS)))
-            pos.append(sum(s_i[k] * coef[k][4] for k in range(N_BASIS)) if positions else ca.SX.zeros(3))
+            vn.append(ca.dot(s_i, vn_k))
+            vt.append(ca.dot(s_i, vt_k))
+            pos.append(sum(s_i[k] * pos_k[k] for k in range(N_BASIS)) if positions else ca.SX.zeros(3))
             En.append(e_n[:, j])
             Et.append(e_t[:, j])
     outs = [ca.vertcat(*vn), ca.vertcat(*vt), ca.horzcat(*pos), ca.horzcat(*En), ca.horzcat(*Et)]
     outs += [ca.horzcat(*JnB), ca.horzcat(*JtB)]
+    outs = ca.cse(outs)
+    # A blade's partial velocities vanish on the other blades' modes and the rollers, and some basis terms
+    # on most DOFs (57 of turbine16's 288 entries of JnB, 66 of JtB, are nonzero): structural zeros, so that
+    # the virtual work skips them.
+    outs[5:] = [ca.sparsify(J) for J in outs[5:]]
     return ca.Function(
         "turbine_kinematics" + ("" if positions else "_lean"),
         [x, t, p],
-        ca.cse(outs),
+        outs,
         ["x", "t", "p"],
         ["vn", "vt", "pos", "En", "Et", "JnB", "JtB"],
     )
@@ -448,6 +460,39 @@ def _wind_fn(c: Coupled, n: int) -> ca.Function:
     return c.wind.function(n)
 
 
+@functools.cache
+def _relative_inflow_fn(c: Coupled) -> ca.Function:
+    """``inflow(pos[3×m], alpha, d0, d1, En, Et, vn, vt) -> (wn, wt)``: wn = V·e_n − v_n, wt = v_t − V·e_t.
+
+    V is the wind at the stations' positions. An SX wind (`UniformWind`) is inlined into straight-line SX, so
+    that its zero components drop out of the products; any other wind is called from MX.
+    """
+    wind = _wind_fn(c, c.m)
+    X = ca.SX if wind.is_a("SXFunction") else ca.MX
+    m, nd = c.m, c.wind.n_data
+    pos, En, Et = (X.sym(n, 3, m) for n in ("pos", "En", "Et"))
+    alpha, d0, d1 = X.sym("alpha"), X.sym("d0", nd), X.sym("d1", nd)
+    vn, vt = X.sym("vn", m), X.sym("vt", m)
+    V = wind(pos, alpha, d0, d1)
+    wn = ca.sum1(V * En).T - vn
+    wt = vt - ca.sum1(V * Et).T
+    return ca.Function("turbine_relative_inflow", [pos, alpha, d0, d1, En, Et, vn, vt], [wn, wt])
+
+
+@functools.cache
+def _virtual_work_fn(c: Coupled) -> ca.Function:
+    """``work(JnB, JtB, pn, pt, p) -> Q``: the generalised forces of the station loads (`_basis_moments`).
+
+    Straight-line SX on the partial velocities' nonzeros, instead of MX's general sparse products.
+    """
+    kin = _kinematics_function(c, False)
+    JnB, JtB = ca.SX.sym("JnB", kin.sparsity_out(5)), ca.SX.sym("JtB", kin.sparsity_out(6))
+    pn, pt, p = ca.SX.sym("pn", c.m), ca.SX.sym("pt", c.m), ca.SX.sym("p", len(c.p))
+    _, S = c.unpack(p)
+    Q = ca.mtimes(JnB, _basis_moments(c, S, pn)) + ca.mtimes(JtB, _basis_moments(c, S, pt))
+    return ca.Function("turbine_virtual_work", [JnB, JtB, pn, pt, p], [ca.cse(Q)])
+
+
 def _aero(c: Coupled, kin, alpha, d0, d1, pitch, a, ap, vx0, vy0, p):
     """BEM loads at the stations and their generalised forces (MX), notes §6.3–6.4.
 
@@ -455,12 +500,9 @@ def _aero(c: Coupled, kin, alpha, d0, d1, pitch, a, ap, vx0, vy0, p):
     the wind at the stations' actual positions.
     """
     vn, vt, pos, En, Et, JnB, JtB = kin
-    V = _wind_fn(c, c.m)(pos, alpha, d0, d1)
-    wn = ca.sum1(V * En).T - vn
-    wt = vt - ca.sum1(V * Et).T
+    wn, wt = _relative_inflow_fn(c)(pos, alpha, d0, d1, En, Et, vn, vt)
     pn, pt, _ = _loads_fn(c.bem)(a, ap, vx0, vy0, wn, wt, pitch)
-    _, S = c.unpack(p)
-    Q = ca.mtimes(JnB, _basis_moments(c, S, pn)) + ca.mtimes(JtB, _basis_moments(c, S, pt))
+    Q = _virtual_work_fn(c)(JnB, JtB, pn, pt, p)
     return {"Q": Q, "pn": pn, "pt": pt, "pos": pos, "En": En, "Et": Et}
 
 
@@ -475,12 +517,10 @@ def _inflow(c: Coupled, kin, d0, Omega, p):
 
 def _stage_function(c: Coupled) -> ca.Function:
     """``stage(x, t, kin…, alpha, d0, d1, pitch, Tg, a, ap, vx0, vy0, p, c) -> xdot`` from given kinematics."""
-    nx, m, nd, nq = c.nx, c.m, c.wind.n_data, c.nq
+    nx, m, nd = c.nx, c.m, c.wind.n_data
     x, t, alpha = ca.MX.sym("x", nx), ca.MX.sym("t"), ca.MX.sym("alpha")
-    kin = [
-        ca.MX.sym("vn", m), ca.MX.sym("vt", m), ca.MX.sym("pos", 3, m), ca.MX.sym("En", 3, m),
-        ca.MX.sym("Et", 3, m), ca.MX.sym("JnB", nq, 3 * N_BASIS), ca.MX.sym("JtB", nq, 3 * N_BASIS),
-    ]  # fmt: skip
+    kin_fn = _kinematics_function(c, c.wind.spatial)
+    kin = [ca.MX.sym(kin_fn.name_out(i), kin_fn.sparsity_out(i)) for i in range(kin_fn.n_out())]
     d0, d1, pitch, Tg = ca.MX.sym("d0", nd), ca.MX.sym("d1", nd), ca.MX.sym("pitch", 3), ca.MX.sym("Tg")
     a, ap, vx0, vy0 = (ca.MX.sym(s, m) for s in ("a", "ap", "vx0", "vy0"))
     p = ca.MX.sym("p", len(c.p))
@@ -537,16 +577,29 @@ def _step_function(c: Coupled) -> ca.Function:
 
 
 def _chunk_function(c: Coupled, n_steps: int = CHUNK) -> ca.Function:
-    """``chunk(z0, D, T, dt, p) -> Z``: `n_steps` steps; D (n_data × n_steps+1) the wind at t_k, T (1 × n_steps)."""
+    """``chunk(z0, D, T, dt, p) -> Z``: `n_steps` steps; D (n_data × n_steps+1) the wind at t_k, T (1 × n_steps).
+
+    Two nested loops: `mapaccum` gives every step its own column of p and of the coefficients, so the inner
+    loop runs `BLOCK` steps on a `BLOCK`-column copy, which stays in the cache, and the outer loop over the
+    blocks copies them once per block. One `mapaccum` over the chunk streamed 1024 columns (9 MB for
+    turbine16) through memory, about 10 % of the loop's time. The steps and their order are the same.
+    """
     step = _step_function(c)
     nd = c.wind.n_data
+    ncoef = c.model.function("coeffs", c.variant).size1_out(0)
+    n_inner = math.gcd(n_steps, BLOCK)
+    z, d0, d1 = ca.MX.sym("z", c.nz), ca.MX.sym("d0", nd, n_inner), ca.MX.sym("d1", nd, n_inner)
+    T, dt, p, coef = ca.MX.sym("T", 1, n_inner), ca.MX.sym("dt"), ca.MX.sym("p", len(c.p)), ca.MX.sym("c", ncoef)
+    inner = step.mapaccum("turbine_block_acc", n_inner)
+    held = (ca.repmat(dt, 1, n_inner), ca.repmat(p, 1, n_inner), ca.repmat(coef, 1, n_inner))
+    block = ca.Function("turbine_block", [z, d0, d1, T, dt, p, coef], [inner(z, d0, d1, T, *held)])
+    n_outer = n_steps // n_inner
     z0, D = ca.MX.sym("z0", c.nz), ca.MX.sym("D", nd, n_steps + 1)
     T, dt, p = ca.MX.sym("T", 1, n_steps), ca.MX.sym("dt"), ca.MX.sym("p", len(c.p))
     coef = c.model.function("coeffs", c.variant)(c.unpack(p)[0])
-    acc = step.mapaccum("turbine_acc", n_steps)
-    Z = acc(
-        z0, D[:, :-1], D[:, 1:], T, ca.repmat(dt, 1, n_steps), ca.repmat(p, 1, n_steps), ca.repmat(coef, 1, n_steps)
-    )
+    outer = block.mapaccum("turbine_acc", n_outer)
+    held = (ca.repmat(dt, 1, n_outer), ca.repmat(p, 1, n_outer), ca.repmat(coef, 1, n_outer))
+    Z = outer(z0, D[:, :-1], D[:, 1:], T, *held)
     return ca.Function(
         f"{c.model.name}_{c.wind.__class__.__name__.lower()}_chunk{n_steps}",
         [z0, D, T, dt, p],

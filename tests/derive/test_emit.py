@@ -14,7 +14,7 @@ import sympy as sp
 
 from derive import blade_roller as br
 from derive.__main__ import MODEL_NAMES
-from derive.emit import Translator, hoist, translate
+from derive.emit import Translator, _ldl_solve, hoist, horner, translate
 from derive.lagrange import equations_of_motion
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -198,6 +198,49 @@ def test_hoist_blade_roller_equals_original(roller_eom):
     fns = load_functions("blade_roller")
     assert fns["blade_roller_coeffs"].size1_out(0) == len(coefs)
     assert fns["blade_roller_xdot_coeffs"].size1_in(4) == len(coefs)
+
+
+def test_horner_equals_the_expanded_sum():
+    c0, c1, c2 = sp.symbols("coef_0 coef_1 coef_2", real=True)
+    e = c0 * x**2 * y + 3 * c1 * x * y * sp.cos(z) + c2 * x * sp.cos(z) ** 2 - c0 * y + c2
+    h = horner(e, frozenset((c0, c1, c2)))
+    assert sp.expand(h - e) == 0
+    # x, in four of the five terms, is taken out first; the coefficients stay inside.
+    assert any(isinstance(a, sp.Mul) and x in a.args for a in sp.Add.make_args(h))
+    assert sp.count_ops(h) < sp.count_ops(e)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_ldl_solve_of_a_badly_scaled_arrow_matrix(seed):
+    # The turbine's pattern in small: leaf DOFs coupled to the hub block only, diagonal from 1 to 1e6
+    # (cond ≈ 1e6, as the turbine's M). The sparse LDLᵀ must agree with a 40-digit solve to the rounding of
+    # the diagonally scaled matrix (cond ≈ 10 here), ~1e-15, far below LAPACK's cond · eps ≈ 1e-10 bound.
+    import mpmath  # noqa: PLC0415
+
+    rng = np.random.default_rng(seed)
+    n_leaf, n_hub = 6, 4
+    n = n_leaf + n_hub
+    B = rng.normal(size=(n, n)) * 0.3
+    A = B @ B.T + n * np.eye(n)
+    A[:n_leaf, :n_leaf] = np.diag(np.diag(A)[:n_leaf])  # leaves are not coupled to each other
+    A[n_leaf, n_leaf + 1] = A[n_leaf + 1, n_leaf] = 0.0  # a hub zero that eliminating the leaves fills in
+    scale = np.logspace(0, 3, n)[rng.permutation(n)]
+    A = scale[:, None] * A * scale[None, :]
+    f = rng.normal(size=n)
+    Ms = ca.SX.sym("M", ca.Sparsity.dense(n, n))
+    pattern = ca.SX.zeros(n, n)
+    for i in range(n):
+        for j in range(n):
+            if A[i, j] != 0:
+                pattern[i, j] = Ms[min(i, j), max(i, j)]
+    fs = ca.SX.sym("f", n)
+    fn = ca.Function("ldl", [Ms, fs], [_ldl_solve(pattern, fs)])
+    got = np.array(fn(A, f)).ravel()
+    with mpmath.workdps(40):
+        want = np.array(mpmath.lu_solve(mpmath.matrix(A.tolist()), mpmath.matrix(f.tolist())).tolist(), dtype=float)
+    assert np.linalg.norm(got - want.ravel()) < 1e-13 * np.linalg.norm(want)
+    # The leaves' structural zeros are skipped: fewer operations than CasADi's dense symbolic solve.
+    assert fn.n_instructions() < ca.Function("dense", [Ms, fs], [ca.solve(pattern, fs)]).n_instructions()
 
 
 # ---------------------------------------------------------------- committed artefacts

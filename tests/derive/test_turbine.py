@@ -299,6 +299,29 @@ def test_station_partial_velocities_reproduce_blade_mass_matrix(name):
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9 * np.abs(want).max())
 
 
+@pytest.mark.parametrize("name", ["turbine13", "turbine16"])
+def test_blade_axes_partial_velocities_equal_the_position_jacobian(name):
+    # {model}_basis comes from the blade-axes velocity T is built from (_Kinematics.rotor_velocity),
+    # {model}_station from differentiating the inertial position: at deflected states with tilt and cone
+    # they must agree. This checks the rotor's angular velocity in coned blade axes, which the undeflected
+    # mass-matrix test above cannot see (its cone component once had the wrong sign).
+    rng = np.random.default_rng(11)
+    model = load_model(name)
+    basis, station = model.function("basis"), model.function("station")
+    for x in random_states(rng, model, 20):
+        p, quad = turbine_params(rng, roller=name == "turbine16")
+        p["cone"] = np.deg2rad(rng.choice([-1, 1]) * rng.uniform(2, 5))
+        pv = pvec(model, p)
+        for j in range(3):
+            Jn_k, Jt_k = (np.array(v) for v in basis(x, 0.0, pv, j))
+            for i in rng.choice(quad["r"].size, 4, replace=False):
+                s_tilde = np.array([1.0, *(quad[k][i] for k in ("r", "phi_f", "phi_e", "w_f", "w_e"))])
+                _, _, Jn, Jt, _ = (np.array(v) for v in station(x, 0.0, pv, [j, *s_tilde[1:]]))
+                for got, want in ((s_tilde @ Jn_k, Jn.ravel()), (s_tilde @ Jt_k, Jt.ravel())):
+                    # Rounding of two algebraically equal forms (~1e-16 of the largest entry, r ≈ 60 m/rad).
+                    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
+
+
 def test_station_velocity_of_rigid_rotation():
     # Undeflected rotor turning at Ω on a still tower: a station moves at Ω r cos(cone) along e_t, 0 along e_n.
     model = load_model("turbine13")
@@ -360,8 +383,8 @@ def test_generated_c_vm_and_lambdify_agree(name, turbine_clib):
         c_fns["xdot"]([x, u, t, p], [xc])
         Ml, fl = M_ref(x, 0.0, p), f_ref(x, u, 0.0, p)
         xl = np.concatenate([x[nx // 2 :], np.linalg.solve(Ml, fl)])
-        # Accelerations come out of a solve with cond(M) ≈ 1e6; the generated xdot scales M to cond ≈ 40
-        # first (derive.emit._scaled_solve), so they agree with LAPACK's to RTOL as well.
+        # Accelerations come out of a solve with cond(M) ≈ 1e6; the generated xdot's LDLᵀ has the rounding of
+        # the diagonally scaled M, cond ≈ 40 (derive.emit._ldl_solve), so they agree with LAPACK's to RTOL.
         cond = np.linalg.cond(Ml)
         rtol_solve = RTOL
         pairs = {
