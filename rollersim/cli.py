@@ -232,6 +232,7 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--repeat", type=int, default=5, help="repetitions; the best is reported")
     b.add_argument("--n-rows", type=int, default=10_000_000, help="rows of the read-load benchmark's file")
     b.add_argument("--quick", action="store_true", help="reduced sizes (as in CI)")
+    b.add_argument("--keep", default=None, help="paper: keep the report of the (largest) cold run in this folder")
     b.set_defaults(run=_bench)
 
     from rollersim.optimize import cli as optimize_cli  # noqa: PLC0415  (standard library only at import)
@@ -291,6 +292,10 @@ def _loads(args: argparse.Namespace) -> int:
 
 def _bench(args: argparse.Namespace) -> int:
     from rollersim import bench  # noqa: PLC0415
+    from rollersim.validation import InputError  # noqa: PLC0415
+
+    if args.keep is not None and args.which != "paper":
+        raise InputError(f"--keep applies only to `bench paper`, not `bench {args.which}`")
 
     if args.which == "sim2dof":
         bench.sim2dof(t_end=args.t_end, repeat=args.repeat)
@@ -309,7 +314,7 @@ def _bench(args: argparse.Namespace) -> int:
     elif args.which == "paper":
         from rollersim.studies.bench import paper  # noqa: PLC0415
 
-        paper(quick=args.quick)
+        paper(quick=args.quick, keep=args.keep)
     else:
         from rollersim.wind import bench as wind_bench  # noqa: PLC0415
 

@@ -30,15 +30,19 @@ def _run(out: Path, cache: Path, quick: bool) -> tuple[float, dict]:
     return wall, json.loads((out / "results.json").read_text(encoding="utf-8"))
 
 
-def paper(out: Callable[[str], None] = print, quick: bool = False) -> dict:
-    """Time `rollersim paper` (``--quick``, and the full size unless `quick`), cold and warm, by study."""
+def paper(out: Callable[[str], None] = print, quick: bool = False, keep: str | Path | None = None) -> dict:
+    """Time `rollersim paper` (``--quick``, and the full size unless `quick`), cold and warm, by study.
+
+    `keep`: a folder that receives the report and figures of the largest cold run (otherwise discarded).
+    """
     sizes = [True] if quick else [True, False]
     figures: dict = {}
     with tempfile.TemporaryDirectory(prefix="rollersim-bench-paper-") as tmp:
         for q in sizes:
             name = "quick" if q else "full"
             cache = Path(tmp) / f"cache-{name}"
-            cold_wall, cold = _run(Path(tmp) / f"cold-{name}", cache, q)
+            keep_here = keep is not None and q == sizes[-1]
+            cold_wall, cold = _run(Path(keep) if keep_here else Path(tmp) / f"cold-{name}", cache, q)
             warm_wall, warm = _run(Path(tmp) / f"warm-{name}", cache, q)
             figures[name] = {"cold": (cold_wall, cold), "warm": (warm_wall, warm)}
     out("rollersim bench paper: wall time (s) of `rollersim paper`, each size cold (empty cache) then warm")

@@ -24,6 +24,8 @@ BAD = [
     (["simulate", "--I", "2"], "--I = 2 is outside the allowed range [0, 1]"),
     (["simulate", "--load", "synthetic", "--V0", "12"], "--V0 applies only to turbine loads"),
     (["simulate", "--load", "synthetic", "--f0-part", "total"], "--f0-part applies only to turbine loads"),
+    (["bench", "turbine", "--keep", "x"], "--keep applies only to `bench paper`"),
+    (["paper", "--only", "fig7_fig8", "--out", "/proc/no/such"], "/proc/no"),
     (["simulate", "--load", "/no/such/load.csv"], "/no/such/load.csv"),
     (["simulate", "--eps", "0.1"], "--eps applies only to --friction smooth"),
     (["simulate", "--load", "f.csv", "--t-end", "10"], "--t-end applies only to generated loads"),
