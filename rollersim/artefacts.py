@@ -18,6 +18,7 @@ import shlex
 import shutil
 import subprocess
 import tempfile
+import threading
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -266,18 +267,32 @@ class CFunction:
         sizes = [ctypes.c_longlong() for _ in range(4)]
         if work(*(ctypes.byref(v) for v in sizes)) != 0:
             raise RuntimeError(f"{name}_work failed")
-        n_arg, n_res, n_iw, n_w = (int(v.value) for v in sizes)
+        self._sizes = tuple(int(v.value) for v in sizes)
         self.name = name
-        self._arg = (ctypes.c_void_p * n_arg)()
-        self._res = (ctypes.c_void_p * n_res)()
-        self._iw = np.zeros(max(n_iw, 1), dtype=np.int64)
-        self._w = np.zeros(max(n_w, 1))
+        # ctypes releases the GIL during the call, so two threads on one instance run the C code at once:
+        # each thread gets its own pointer tables and work vectors, or they overwrite each other's.
+        self._local = threading.local()
+
+    def _buffers(self) -> tuple:
+        """The calling thread's (arg, res, iw, w): pointer tables and CasADi's integer and real work vectors."""
+        buffers = getattr(self._local, "buffers", None)
+        if buffers is None:
+            n_arg, n_res, n_iw, n_w = self._sizes
+            buffers = (
+                (ctypes.c_void_p * n_arg)(),
+                (ctypes.c_void_p * n_res)(),
+                np.zeros(max(n_iw, 1), dtype=np.int64),
+                np.zeros(max(n_w, 1)),
+            )
+            self._local.buffers = buffers
+        return buffers
 
     def __call__(self, args: list[np.ndarray | int], results: list[np.ndarray | int]) -> None:
-        """Evaluate; each entry is a float64 array (its data pointer is used) or a raw address."""
+        """Evaluate; each entry is a float64 array (its data pointer is used) or a raw address. Thread-safe."""
+        arg, res, iw, w = self._buffers()
         for i, a in enumerate(args):
-            self._arg[i] = a if isinstance(a, int) else a.ctypes.data
+            arg[i] = a if isinstance(a, int) else a.ctypes.data
         for i, r in enumerate(results):
-            self._res[i] = r if isinstance(r, int) else r.ctypes.data
-        if self._f(self._arg, self._res, self._iw.ctypes.data, self._w.ctypes.data, 0) != 0:
+            res[i] = r if isinstance(r, int) else r.ctypes.data
+        if self._f(arg, res, iw.ctypes.data, w.ctypes.data, 0) != 0:
             raise RuntimeError(f"{self.name} returned an error")

@@ -6,6 +6,7 @@ import json
 import shutil
 import subprocess
 import sys
+import threading
 import warnings
 from pathlib import Path
 
@@ -163,3 +164,32 @@ def test_simulation_falls_back_to_the_vm_and_agrees(cache, monkeypatch):
     # The compiled kernel takes sin/cos from glibc's vector library (so that a batched lane equals a single
     # run bit for bit), the VM from libm: they differ by a few ulp per step, 2.5e-13 of q over this record.
     np.testing.assert_allclose(vm.q, compiled.q, rtol=0, atol=1e-12 * np.max(np.abs(compiled.q)))
+
+
+def test_one_compiled_function_called_from_two_threads_gives_each_its_own_result():
+    # ctypes releases the GIL, so two threads run the C entry point at once; shared work vectors made
+    # 2969 of 3000 results wrong (and rollersim.turbine in two threads segfault) before they became per thread.
+    x = ca.MX.sym("x", 200)
+    y = x
+    for _ in range(30):  # a deep expression: a work vector of hundreds of entries, live across the call
+        y = ca.sin(y) * 1.01 + ca.cos(y[::-1])
+    fn = ca.Function("thread_probe", [x], [y])
+    library = artefacts.compile_library(fn)
+    assert library is not None, "a C compiler is needed"
+    compiled = artefacts.CFunction(library, fn.name())
+    inputs = [np.random.default_rng(seed).normal(size=200) for seed in range(2)]
+    want = [np.asarray(fn(a)).ravel() for a in inputs]
+    wrong = [0, 0]
+
+    def call(i: int) -> None:
+        out = np.zeros(200)
+        for _ in range(1000):
+            compiled([inputs[i]], [out])
+            wrong[i] += not np.array_equal(out, want[i])
+
+    threads = [threading.Thread(target=call, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert wrong == [0, 0]
