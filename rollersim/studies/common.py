@@ -234,6 +234,7 @@ class Context:
         self._say = say
         self._loads: dict[tuple, object] = {}
         self._sweeps: dict[str, object] = {}
+        self._pairs: dict[tuple[str, str], tuple] = {}
         self.optima: dict[tuple[str, float], dict[str, float]] = {}
 
     def say(self, text: str) -> None:
@@ -324,6 +325,21 @@ class Context:
         from rollersim.params import preset as make  # noqa: PLC0415
 
         return make(preset, x0=x0)
+
+    def pair(self, preset: str, load) -> tuple:
+        """The Fig. 11 pair on `load`: (uncontrolled, controlled) runs of `preset` with its optimum damper.
+
+        m = `MASS_RATIO` m0 at `X0`, tuned by `damper`; each pair is run once per load (keyed by the load's
+        samples), however many studies read it.
+        """
+        from rollersim.optimize.problem import load_sha256  # noqa: PLC0415
+        from rollersim.simulate import simulate  # noqa: PLC0415
+
+        key = (preset, load_sha256(load))
+        if key not in self._pairs:
+            blade = self.blade(preset)
+            self._pairs[key] = (simulate(blade, None, load), simulate(blade, self.damper(preset), load))
+        return self._pairs[key]
 
     def damper(self, preset: str, mass_ratio: float = MASS_RATIO, x0: float = X0):
         """The optimum damper of `preset` (Fig. 7 grid) for `mass_ratio` at x0."""

@@ -29,10 +29,9 @@ PAPER = {
 def case(ctx: Context, preset: str, load) -> dict:
     """The Fig. 11 pair on `load`: the two runs and their statistics (m, rad, %)."""
     from rollersim.analysis import fourier_amplitude, reduction_ratio  # noqa: PLC0415
-    from rollersim.simulate import simulate  # noqa: PLC0415
 
     blade, damper = ctx.blade(preset, X0), ctx.damper(preset, MASS_RATIO, X0)
-    un, co = simulate(blade, None, load), simulate(blade, damper, load)
+    un, co = ctx.pair(preset, load)
     q0, q, theta = un.q, co.q, co.theta
     omega, amp0 = fourier_amplitude(q0, load.dt)
     band = omega > 2.5 * blade.Omega  # above the 1P and 2P peaks: the resonant one

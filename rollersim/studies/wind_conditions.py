@@ -193,11 +193,12 @@ def recovery_time(t, q_damped, q_free, after: float, window: float = WINDOW, lev
 
 
 def _runs(ctx: Context, preset: str, load):
-    """The preset's blade with its 15 m/s optimum damper and without, on `load`: (controlled, uncontrolled)."""
-    import rollersim  # noqa: PLC0415
+    """The preset's blade with its 15 m/s optimum damper and without, on `load`: (controlled, uncontrolled).
 
-    blade = ctx.blade(preset)
-    return rollersim.simulate(blade, ctx.damper(preset), load), rollersim.simulate(blade, None, load)
+    The order this module's tables use; the runs are `Context.pair`'s, shared with the other studies.
+    """
+    uncontrolled, controlled = ctx.pair(preset, load)
+    return controlled, uncontrolled
 
 
 def static_mean_shift(blade, damper) -> float:
