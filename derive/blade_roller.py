@@ -1,10 +1,12 @@
 """The rotating blade with a roller damper (Zhang, Li, Nielsen, Basu, JSV 333, 2014, Section 3), as energies.
 
-Two models come from this one module:
+Three models come from this one module:
 
 * ``blade_roller``: the 2-DOF blade–roller pendulum, states [q, θ, q̇, θ̇];
 * ``blade``: the same blade without the damper (me = m = 0 and no θ), states [q, q̇], the reference σ_q,0
-  of the reduction ratio (eq. 25).
+  of the reduction ratio (eq. 25);
+* ``blade_tmd``: the same blade with a linear tuned mass damper instead of the roller (`blade_tmd_system`),
+  states [q, z, q̇, ż], the alternative the roller is compared with.
 
 Only kinematics, energies and generalised forces are written here; the equations of motion (eqs. 21–22)
 follow from `derive.lagrange`. Signs are those of `shared/docs/equations-2dof.md`, which restores the minus
@@ -35,6 +37,8 @@ f0 = sp.Symbol("f0", real=True)
 m0, m1, m2, k0, c0 = sp.symbols("m0 m1 m2 k0 c0", real=True)
 me, m, Re, a, b, x0 = sp.symbols("me m Re a b x0", real=True)
 mu, Omega, g, eps = sp.symbols("mu Omega g eps", real=True)
+z, z_dot = sp.symbols("z z_dot", real=True)
+kt, ct = sp.symbols("kt ct", real=True)
 
 Psi = Omega * t  # eq. (1), blade j = 1
 phi = b * q  # eq. (3): blade slope at the damper, φ = Φ'(x0) q
@@ -108,6 +112,54 @@ def blade_roller_system(smooth: bool) -> LagrangianSystem:
     )
 
 
+def tmd_position() -> tuple[sp.Expr, sp.Expr]:
+    """Position (X2, X3) of the tuned mass in the fixed frame (m), X3 vertical, the frame of eq. (11).
+
+    The mass sits on the deformed blade at x0 and slides by z along the section's edgewise axis, which the
+    blade's slope φ = bq turns as it turns the roller's track (eq. 11): with the radial and edgewise unit
+    vectors e_r = (−sin Ψ, cos Ψ) and e_e = (−cos Ψ, −sin Ψ) of eq. (11) (the blade point at x0 is
+    x0 e_r + a q e_e), the mass is at x0 e_r + a q e_e + z (cos φ e_e − sin φ e_r). Nothing of the rotating
+    frame is added by hand: the centrifugal softening −½ m Ω² z², the Coriolis terms and the centrifugal
+    pull along the turned axis (m Ω² x0 b q z) all come out of ½ m |V|².
+    """
+    s_psi, c_psi, s_phi, c_phi = sp.sin(Psi), sp.cos(Psi), sp.sin(phi), sp.cos(phi)
+    radial = x0 - z * s_phi  # along e_r
+    edgewise = a * q + z * c_phi  # along e_e
+    return -radial * s_psi - edgewise * c_psi, radial * c_psi - edgewise * s_psi
+
+
+@cache
+def tmd_kinetic_energy() -> sp.Expr:
+    """½ m (V2² + V3²) of the tuned mass, V the time derivative of `tmd_position` (a point mass: no J)."""
+    V2, V3 = (time_derivative(X, (q, z), (q_dot, z_dot), t) for X in tmd_position())
+    square = sp.expand(V2**2 + V3**2)
+    # sin² = 1 − cos² of Ψ and φ, expanded: the same fold as the roller's trigsimp, 8x faster on this sum.
+    for angle in (Psi, phi):
+        square = sp.expand(square.subs(sp.sin(angle) ** 2, 1 - sp.cos(angle) ** 2))
+    return sp.Rational(1, 2) * m * square
+
+
+def blade_tmd_system() -> LagrangianSystem:
+    """The blade with a linear TMD: T (eq. 13's blade + the mass), U (eq. 14's form), F_q (eq. 20) and F_z.
+
+    The spring kt and the dashpot ct act between the mass and the blade along z, the mass's coordinate
+    relative to the blade: the spring's energy is ½ kt z² and the dashpot's generalised forces are
+    (F_q, F_z) = (0, −ct ż) (virtual work −ct ż δz). Gravity acts on the mass as on the roller (m g X3).
+    """
+    _, X3 = tmd_position()
+    return LagrangianSystem(
+        name="blade_tmd",
+        t=t,
+        q=(q, z),
+        qd=(q_dot, z_dot),
+        T=blade_kinetic_energy() + tmd_kinetic_energy(),
+        U=m * g * X3 + sp.Rational(1, 2) * k0 * q**2 + sp.Rational(1, 2) * kt * z**2,
+        Q=(f0 - c0 * q_dot, -ct * z_dot),
+        params=(m0, m1, m2, k0, c0, m, kt, ct, a, b, x0, Omega, g),
+        inputs=(f0,),
+    )
+
+
 def blade_system() -> LagrangianSystem:
     """The blade alone: eq. (13) first line, eq. (14) with m = 0, F_q of eq. (20)."""
     return LagrangianSystem(
@@ -143,7 +195,12 @@ _PARAMS = {
     "Omega": Quantity(Omega, "rad/s", "rotor speed, constant"),
     "g": Quantity(g, "m/s^2", "acceleration of gravity"),
     "eps": Quantity(eps, "rad/s", "smoothing rate of tanh(theta_dot/eps); used by *_smooth functions only"),
+    "m_tmd": Quantity(m, "kg", "mass of the tuned mass damper"),
+    "kt": Quantity(kt, "N/m", "spring stiffness of the tuned mass damper (before the centrifugal softening m Omega^2)"),
+    "ct": Quantity(ct, "N s/m", "dashpot coefficient of the tuned mass damper"),
 }
+_Z = Quantity(z, "m", "TMD displacement from the blade point at x0 along the section's edgewise axis, positive as q")
+_ZD = Quantity(z_dot, "m/s", "rate of z")
 
 
 def models() -> list[ModelSpec]:
@@ -171,4 +228,14 @@ def models() -> list[ModelSpec]:
         time=_T,
         params=tuple(_PARAMS[k] for k in ("m0", "k0", "c0", "Omega")),
     )
-    return [blade_roller, blade]
+    blade_tmd = ModelSpec(
+        name="blade_tmd",
+        description="Rotating blade with a linear tuned mass damper, 2-DOF (blade: Zhang et al. 2014, eqs. 13-14, 20)",
+        source=SOURCE,
+        variants={"": blade_tmd_system()},
+        states=(_Q, _Z, _QD, _ZD),
+        inputs=(_F0,),
+        time=_T,
+        params=tuple(_PARAMS[k] for k in ("m0", "k0", "c0", "m_tmd", "kt", "ct", "a", "b", "x0", "Omega", "g")),
+    )
+    return [blade_roller, blade, blade_tmd]

@@ -13,7 +13,7 @@ roller dampers", J. Sound Vib. 333 (2014) 5283–5298. SI units throughout; angl
 
 from rollersim import optimize, turbine
 from rollersim.blade.analysis import fourier_amplitude, reduction_ratio, response_stats
-from rollersim.blade.params import BladeModal, RollerDamper, nrel5mw, paper, preset
+from rollersim.blade.params import BladeModal, LinearTMD, RollerDamper, nrel5mw, paper, preset
 from rollersim.blade.simulate import SimulationResult, simulate
 from rollersim.core.artefacts import StaleArtefactError, load_model
 from rollersim.core.validation import InputError
@@ -24,6 +24,7 @@ from rollersim.loads.synthetic import synthetic_load
 __all__ = [
     "BladeModal",
     "InputError",
+    "LinearTMD",
     "LoadRecord",
     "RollerDamper",
     "SimulationResult",

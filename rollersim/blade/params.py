@@ -356,6 +356,106 @@ class RollerDamper:
         return math.sqrt(blade.x0_hub * blade.Omega**2 / self.Re)
 
 
+@dataclass(frozen=True)
+class LinearTMD:
+    """A linear tuned mass damper in the blade: a point mass on a spring and a dashpot, edgewise at x0.
+
+    The model ``blade_tmd`` (derive/blade_roller.py) moves the mass by z along the section's edgewise axis at
+    x0, in the rotating blade. Its kinetic energy holds ½ m Ω² z², which softens the spring: in operation the
+    damper alone (the blade held) vibrates at ωt = √(k/m − Ω²), not √(k/m). `k` is the spring itself, as
+    OpenFAST's StC_Y_K (`rollersim.export.stc`), whose equations add the same softening.
+
+    Attributes
+    ----------
+    m : float
+        Mass (kg).
+    k : float
+        Spring stiffness (N/m), > m Ω² at the rotor speeds it runs at.
+    c : float
+        Dashpot coefficient (N s/m).
+    notes : dict
+        How it was tuned (``mass_ratio``, ``freq_ratio``, ``damping_ratio``, ``Omega``, ``tuning``).
+    """
+
+    m: float
+    k: float
+    c: float
+    notes: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        check_range("damper.m", self.m, 0, lo_open=True, unit="kg")
+        check_range("damper.k", self.k, 0, lo_open=True, unit="N/m")
+        check_range("damper.c", self.c, 0, unit="N s/m")
+
+    @classmethod
+    def from_tuning(cls, blade: BladeModal, mass_ratio: float, freq_ratio: float, damping_ratio: float) -> LinearTMD:
+        """A TMD tuned in operation: m = (m/m0) m0, ωt = (ωt/ω0) ω0, c = 2 ζt m ωt, k = m (ωt² + Ω²).
+
+        Parameters
+        ----------
+        blade : BladeModal
+            The blade; ω0 = √(k0/m0) (eq. 16) and its rotor speed Ω.
+        mass_ratio, freq_ratio, damping_ratio : float
+            m/m0 (-, the roller's mass ratio), ωt/ω0 (-, ωt the TMD's frequency in operation, as the roller's
+            ωd/ω0) and ζt = c/(2 m ωt) (-).
+        """
+        check_range("damper.mass_ratio", mass_ratio, 0, 1, lo_open=True)
+        check_range("damper.freq_ratio", freq_ratio, 0, lo_open=True)
+        check_range("damper.damping_ratio", damping_ratio, 0, 1)
+        m = mass_ratio * blade.m0
+        omega_t = freq_ratio * blade.omega0
+        notes = {
+            "mass_ratio": mass_ratio,
+            "freq_ratio": freq_ratio,
+            "damping_ratio": damping_ratio,
+            "Omega": blade.Omega,
+            "omega_t": omega_t,
+            "tuning": "given",
+        }
+        # ½ m Ω² z² of the kinetic energy softens the spring (LinearTMD docstring): k = m (ωt² + Ω²).
+        return cls(m=m, k=m * (omega_t**2 + blade.Omega**2), c=2 * damping_ratio * m * omega_t, notes=notes)
+
+    @classmethod
+    def from_den_hartog(cls, blade: BladeModal, mass_ratio: float) -> LinearTMD:
+        """Den Hartog's tuning for an undamped primary under a harmonic force.
+
+        J.P. Den Hartog, Mechanical Vibrations, 4th ed., McGraw-Hill, 1956, ch. 3 (the damped vibration absorber).
+        The primary is the blade's mode reduced to x0: mass m0/a², frequency ωp = √(k0/m0 − Ω²) (eq. 21 at
+        rest), so the effective mass ratio is μ = m a²/m0. Den Hartog: ωt/ωp = 1/(1 + μ) (equal fixed points)
+        and c/(2 m ωp) = √(3μ / (8 (1 + μ)³)); as ζt = c/(2 m ωt) this is √(3μ / (8 (1 + μ))). Exact at Ω = 0;
+        in rotation a starting point (the centrifugal coupling of the blade and the mass detunes it slightly).
+
+        Parameters
+        ----------
+        blade : BladeModal
+            The blade and its damper position x0 (a = Φ(x0)).
+        mass_ratio : float
+            m/m0 (-), the roller's mass ratio.
+        """
+        check_range("damper.mass_ratio", mass_ratio, 0, 1, lo_open=True)
+        mu_eff = mass_ratio * blade.a**2
+        omega_p = math.sqrt(blade.k0 / blade.m0 - blade.Omega**2)
+        freq = 1 / (1 + mu_eff)
+        zeta_primary = math.sqrt(3 * mu_eff / (8 * (1 + mu_eff) ** 3))
+        damper = cls.from_tuning(blade, mass_ratio, freq * omega_p / blade.omega0, zeta_primary * (1 + mu_eff))
+        notes = damper.notes | {"tuning": "den_hartog", "mu_eff": mu_eff}
+        return replace(damper, notes=notes)
+
+    def omega_t(self, Omega: float) -> float:
+        """The TMD's own frequency in operation at rotor speed Ω, √(k/m − Ω²) (rad/s; the blade held)."""
+        softened = self.k / self.m - Omega**2
+        if softened <= 0:
+            raise InputError(
+                f"damper.k = {self.k:.4g} N/m is outside the allowed range (m Ω² = {self.m * Omega**2:.4g}, inf) "
+                f"N/m at Ω = {Omega:.4g} rad/s: the centrifugal softening m Ω² would leave no restoring spring"
+            )
+        return math.sqrt(softened)
+
+    def damping_ratio(self, Omega: float) -> float:
+        """ζt = c / (2 m ωt) at rotor speed Ω (-)."""
+        return self.c / (2 * self.m * self.omega_t(Omega))
+
+
 #: Allowed range of every generated-model parameter by manifest name: (lo, hi, lo_open, hi_open), a bound
 #: being a number, another parameter's name, or a product of names ("m0*Omega*Omega"). The one table
 #: behind `check_parameters` and the validation of exported C packages, so that both accept exactly the
@@ -374,6 +474,9 @@ PARAMETER_RULES: dict[str, tuple[float | str, float | str, bool, bool]] = {
     "Omega": (0.0, math.inf, False, False),
     "g": (0.0, math.inf, False, False),
     "eps": (0.0, math.inf, True, False),
+    # The TMD's spring must outlast the centrifugal softening m Ω² (LinearTMD.omega_t).
+    "kt": ("m*Omega*Omega", math.inf, True, False),
+    "ct": (0.0, math.inf, False, False),
 }
 
 UNITS = {
@@ -390,6 +493,8 @@ UNITS = {
     "Omega": "rad/s",
     "g": "m/s^2",
     "eps": "rad/s",
+    "kt": "N/m",
+    "ct": "N s/m",
 }
 
 
@@ -410,7 +515,7 @@ def check_pair(blade: BladeModal, damper: RollerDamper) -> None:
         raise InputError(f"damper.Re = {damper.Re:g} m is outside the allowed range (0, x0 = {blade.x0_hub:g}) m")
 
 
-def parameter_values(blade: BladeModal, damper: RollerDamper | None, eps: float | None) -> dict[str, float]:
+def parameter_values(blade: BladeModal, damper: RollerDamper | LinearTMD | None, eps: float | None) -> dict[str, float]:
     """Every parameter a generated model may ask for, by its manifest name (eps left out when None)."""
     values = {
         "m0": blade.m0,
@@ -424,7 +529,9 @@ def parameter_values(blade: BladeModal, damper: RollerDamper | None, eps: float 
     }
     if eps is not None:
         values["eps"] = eps
-    if damper is not None:
+    if isinstance(damper, LinearTMD):
+        values |= {"m": damper.m, "kt": damper.k, "ct": damper.c}
+    elif damper is not None:
         check_pair(blade, damper)
         values |= {"me": damper.me, "m": damper.m, "Re": damper.Re, "mu": damper.mu}
     check_parameters(values)

@@ -13,7 +13,7 @@ from collections import defaultdict
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from rollersim.blade.params import BladeModal, RollerDamper
+from rollersim.blade.params import BladeModal, LinearTMD, RollerDamper
 from rollersim.core.validation import InputError
 
 # # Eq. (22) linearised in θ at q = 0 is the roller on its track in two fields, centrifugal and gravity:
@@ -140,18 +140,19 @@ def _gravity_findings(blade: BladeModal, damper: RollerDamper) -> list[Finding]:
     return [Finding("blade.x0", _x0_subject(blade), text, False)]
 
 
-def _mass_findings(blade: BladeModal, damper: RollerDamper) -> list[Finding]:
+def _mass_findings(blade: BladeModal, damper: RollerDamper | LinearTMD) -> list[Finding]:
     if blade.blade_mass is None:
         return []
     share = damper.m / blade.blade_mass
     subject = f"damper.m = {damper.m:.4g} kg (m/m0 = {damper.m / blade.m0:.3g})"
     of_blade = f"{share:.1%} of the blade's mass ({blade.blade_mass:.4g} kg)"
+    what = "the tuned mass" if isinstance(damper, LinearTMD) else "the roller"
     if share > MASS_FRACTION_MAX:
-        text = f"the roller is {of_blade}, more than the {MASS_FRACTION_MAX:.0%} a blade can carry"
+        text = f"{what} is {of_blade}, more than the {MASS_FRACTION_MAX:.0%} a blade can carry"
         return [Finding("damper.m", subject, text, True)]
     if share > MASS_FRACTION_WARN:
         text = (
-            f"the roller is {of_blade}, over {MASS_FRACTION_WARN:.0%}: far heavier than the paper's rollers "
+            f"{what} is {of_blade}, over {MASS_FRACTION_WARN:.0%}: far heavier than the paper's rollers "
             f"(m/m0 = 0.01–0.05, 0.07–0.37 % of the NREL 5 MW blade)"
         )
         return [Finding("damper.m", subject, text, False)]
@@ -217,7 +218,7 @@ def _track_findings(blade: BladeModal, damper: RollerDamper) -> list[Finding]:
     return []
 
 
-def design_findings(blade: BladeModal, damper: RollerDamper) -> list[Finding]:
+def design_findings(blade: BladeModal, damper: RollerDamper | LinearTMD) -> list[Finding]:
     """What is physically implausible about a roller design, errors and warnings, each naming its field.
 
     Errors (cannot be built or cannot work): gravity outweighing the centrifugal field at x0
@@ -227,6 +228,8 @@ def design_findings(blade: BladeModal, damper: RollerDamper) -> list[Finding]:
     above `GRAVITY_SHARE_WARN`, a mode shape at x0 under `MIN_MODE_AT_DAMPER`, a roller heavier than
     `MASS_FRACTION_WARN` of the blade, a track arc shorter than `SWING_MIN`. The bounds on mass and size need the
     blade's `blade_mass` and `planform` (the presets have both) and are skipped without them.
+
+    A `LinearTMD` has no track and no body of given size: only the mode shape at x0 and the mass are checked.
     """
     found = []
     if abs(blade.a) < MIN_MODE_AT_DAMPER:
@@ -235,6 +238,8 @@ def design_findings(blade: BladeModal, damper: RollerDamper) -> list[Finding]:
             "a roller so near the hub hardly damps the blade"
         )
         found.append(Finding("blade.x0", _x0_subject(blade), text, False))
+    if isinstance(damper, LinearTMD):
+        return found + _mass_findings(blade, damper)
     found += _gravity_findings(blade, damper)
     found += _mass_findings(blade, damper)
     found += _body_findings(blade, damper)
@@ -251,7 +256,7 @@ def _warning_lines(findings: list[Finding]) -> dict[str, str]:
     return {k: f"{v[0].subject}: " + "; and ".join(f.text for f in v) for k, v in by_field.items()}
 
 
-def check_design(blade: BladeModal, damper: RollerDamper, *, stacklevel: int = 2) -> None:
+def check_design(blade: BladeModal, damper: RollerDamper | LinearTMD, *, stacklevel: int = 2) -> None:
     """Refuse a design that cannot be built or cannot work; warn, one line per field, about an unusual one.
 
     The checks of `design_findings`, before any computation (`simulate` makes them unless told they are made).
@@ -297,5 +302,3 @@ def check_designs(designs: Iterable[tuple[str, BladeModal, RollerDamper]]) -> No
     for key, (label, line) in first.items():
         more = f"; so do {count[key] - 1} more of the {n} designs" if count[key] > 1 else f", 1 of the {n} designs"
         warnings.warn(f"{line} (case {label}{more})", RuntimeWarning, stacklevel=2)
-
-

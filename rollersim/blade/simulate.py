@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 
 from rollersim.blade.analysis import ROTATIONS_DESCRIPTION, fourier_amplitude, response_stats, roller_rotations
-from rollersim.blade.params import BladeModal, RollerDamper, parameter_values
+from rollersim.blade.params import BladeModal, LinearTMD, RollerDamper, parameter_values
 from rollersim.blade.plausibility import check_design, track_arc
 from rollersim.core.artefacts import Model, load_model
 from rollersim.core.validation import InputError, check_finite, check_memory, check_range
@@ -252,7 +252,7 @@ def check_load(blade: BladeModal, record: LoadRecord) -> None:
 
 
 def _check_plausible(
-    blade: BladeModal, damper: RollerDamper | None, record: LoadRecord, *, design_checked: bool
+    blade: BladeModal, damper: RollerDamper | LinearTMD | None, record: LoadRecord, *, design_checked: bool
 ) -> None:
     """Finite but physically absurd inputs: an error or a warning naming the field.
 
@@ -286,7 +286,13 @@ def _check_swing(blade: BladeModal, damper: RollerDamper, result: SimulationResu
 
 
 def _divergence_cause(
-    blade: BladeModal, damper: RollerDamper | None, record: LoadRecord, dt: float, model: Model, p, variant: str
+    blade: BladeModal,
+    damper: RollerDamper | LinearTMD | None,
+    record: LoadRecord,
+    dt: float,
+    model: Model,
+    p,
+    variant: str,
 ) -> str:
     """The likely cause of a divergence, for the message (the inputs passed the up-front checks)."""
     peak = float(np.max(np.abs(record.f0)))
@@ -299,7 +305,13 @@ def _divergence_cause(
     stable = RK4_STABILITY / float(np.max(np.abs(eigenvalues(model, p, variant))))
     if dt > 0.5 * stable:
         return f"dt = {dt:g} s is near RK4's stability limit {stable:.4g} s for this model: reduce dt"
-    what = "the damper parameters (damper.me, damper.Re, damper.mu)" if damper is not None else "the blade parameters"
+    what = (
+        "the blade parameters"
+        if damper is None
+        else "the damper parameters (damper.m, damper.k, damper.c)"
+        if isinstance(damper, LinearTMD)
+        else "the damper parameters (damper.me, damper.Re, damper.mu)"
+    )
     return f"the state grew without bound although dt and the load are moderate: check {what}"
 
 
@@ -317,7 +329,7 @@ def _as_record(load, dt: float | None) -> LoadRecord:
 
 def simulate(
     blade: BladeModal,
-    damper: RollerDamper | None,
+    damper: RollerDamper | LinearTMD | None,
     load: LoadRecord | np.ndarray,
     *,
     dt: float | None = None,
@@ -331,14 +343,15 @@ def simulate(
     allow_coarse_dt: bool = False,
     design_checked: bool = False,
 ) -> SimulationResult:
-    """Simulate the blade (``damper=None``) or the blade–roller system by fixed-step RK4.
+    """Simulate the blade (``damper=None``), the blade–roller or the blade–TMD system by fixed-step RK4.
 
     Parameters
     ----------
     blade : BladeModal
         The blade.
-    damper : RollerDamper or None
-        The roller; None simulates the uncontrolled blade (model ``blade``).
+    damper : RollerDamper, LinearTMD or None
+        The roller (model ``blade_roller``), a linear tuned mass damper (model ``blade_tmd``, states q, z and
+        their rates; `friction` and `eps` do not apply to it), or None: the uncontrolled blade (model ``blade``).
     load : LoadRecord or array
         Edgewise modal load f0 (N) sampled at t0, t0 + dt, …; an array needs `dt`.
     dt, t_end : float, optional
@@ -391,8 +404,9 @@ def simulate(
     if eps is not None:
         check_range("eps", eps, 0, lo_open=True, unit="rad/s")
 
-    model = load_model("blade" if damper is None else "blade_roller")
-    variant = "smooth" if (friction == "smooth" and damper is not None) else ""
+    tmd = isinstance(damper, LinearTMD)
+    model = load_model("blade" if damper is None else "blade_tmd" if tmd else "blade_roller")
+    variant = "smooth" if (friction == "smooth" and damper is not None and not tmd) else ""
     if eps is None:
         eps = model.manifest["derivation"]["options"].get("eps_default")  # None for models without ε
     values = parameter_values(blade, damper, eps)
@@ -426,6 +440,6 @@ def simulate(
         label=label or ("uncontrolled" if damper is None else "controlled"),
         units=model.units(),
     )
-    if damper is not None:
+    if damper is not None and not tmd:
         _check_swing(blade, damper, result)
     return result

@@ -21,6 +21,7 @@ COMMANDS = (
     "rollersim.cli.simulate",
     "rollersim.cli.derive",
     "rollersim.cli.export_c",
+    "rollersim.cli.export_stc",
     "rollersim.cli.bench",
     "rollersim.cli.optimize",
     "rollersim.cli.loads",

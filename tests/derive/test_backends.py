@@ -55,6 +55,12 @@ def sample(rng, model):
     mu = rng.uniform(0, 0.1, N)
     g = rng.uniform(9.78, 9.83, N)
     eps = 10 ** rng.uniform(-3, 0, N)
+    if model == "blade_tmd":
+        # A TMD tuned at 0.8–1.1 ω0 in operation (k = m (ωt² + Ω²) > m Ω²), ζt 0–30 %, strokes up to ±2 m.
+        omega_t = rng.uniform(0.8, 1.1, N) * np.sqrt(k0 / m0)
+        kt, ct = m * (omega_t**2 + Omega**2), 2 * rng.uniform(0, 0.3, N) * m * omega_t
+        x = np.column_stack([q, rng.uniform(-2, 2, N), q_dot, rng.uniform(-10, 10, N)])
+        return x, f0, t, np.column_stack([m0, k0, c0, m, kt, ct, a, b, x0, Omega, g])
     theta = rng.uniform(-np.pi, np.pi, N)
     theta_dot = rng.uniform(-10, 10, N)
     theta_dot[::20] = 0.0  # sign(0) = 0 in every backend
@@ -78,6 +84,7 @@ def clib(tmp_path_factory):
         "-ffp-contract=off",
         str(GENERATED / "blade_roller.c"),
         str(GENERATED / "blade.c"),
+        str(GENERATED / "blade_tmd.c"),
         "-o",
         str(lib),
         "-lm",
@@ -138,10 +145,10 @@ def lambdify_all(spec, variant, args):
     return M, f, xd
 
 
-CASES = [("blade_roller", ""), ("blade_roller", "smooth"), ("blade", "")]
+CASES = [("blade_roller", ""), ("blade_roller", "smooth"), ("blade", ""), ("blade_tmd", "")]
 
 
-@pytest.mark.parametrize(("model", "variant"), CASES, ids=["blade_roller", "blade_roller_smooth", "blade"])
+@pytest.mark.parametrize(("model", "variant"), CASES, ids=["blade_roller", "blade_roller_smooth", "blade", "blade_tmd"])
 def test_backends_agree(model, variant, clib, specs):
     rng = np.random.default_rng(2014 + len(variant) + len(model))
     spec = specs[model]
@@ -183,7 +190,7 @@ def test_backends_agree(model, variant, clib, specs):
     assert_agree(c_c, c_vm, f"{model}{sfx} coeffs: C vs VM")
 
 
-@pytest.mark.parametrize("model", ["blade_roller", "blade"])
+@pytest.mark.parametrize("model", ["blade_roller", "blade", "blade_tmd"])
 def test_energy_backends_agree(model, clib, specs):
     rng = np.random.default_rng(25)
     spec = specs[model]

@@ -184,7 +184,7 @@ def test_small_angle_roller_frequency_eq24(eom_sign):
 
 def test_models_cover_both_systems():
     specs = {s.name: s for s in br.models()}
-    assert set(specs) == {"blade_roller", "blade"}
+    assert set(specs) == {"blade_roller", "blade", "blade_tmd"}
     roller = specs["blade_roller"]
     assert set(roller.variants) == {"", "smooth"}
     assert [s.name for s in roller.states] == ["q", "theta", "q_dot", "theta_dot"]
@@ -193,3 +193,28 @@ def test_models_cover_both_systems():
     eom = equations_of_motion(roller.default)
     assert not (eom.M.free_symbols | eom.f.free_symbols) & {m1, m2}
     assert [s.name for s in specs["blade"].states] == ["q", "q_dot"]
+
+
+def test_tmd_linearised_equations():
+    # The blade with a TMD linearised at rest, derived by hand in the rotating frame: the mass m at
+    # r = (x0 − z b q) e_r + (a q + z) e_e moves at ṙ + Ω × r, so ½ m |v|² holds ½ m Ω² ((a q + z)² + (x0 − z b q)²)
+    # (centrifugal softening of both, and m Ω² x0 b q z from the pull along the turned axis) and
+    # ½ m (a q̇ + ż)²; gravity forces once a revolution, m g sin(Ωt) (a, 1).
+    eom = equations_of_motion(br.blade_tmd_system())
+    rest = {q: 0, br.z: 0, q_dot: 0, br.z_dot: 0}
+    coords = (q, br.z)
+    M = eom.M.subs(rest)
+    K = -sp.Matrix(2, 2, lambda i, j: sp.diff(eom.f[i], coords[j]).subs(rest))
+    C = -sp.Matrix(2, 2, lambda i, j: sp.diff(eom.f[i], (q_dot, br.z_dot)[j]).subs(rest))
+    assert sp.simplify(M - sp.Matrix([[m0 + m * a**2, m * a], [m * a, m]])) == sp.zeros(2)
+    K_hand = sp.Matrix(
+        [
+            [k0 - Omega**2 * (m0 + m * a**2), m * Omega**2 * (b * x0 - a)],
+            [m * Omega**2 * (b * x0 - a), br.kt - m * Omega**2],
+        ]
+    )
+    assert sp.simplify(K.subs(g, 0) - K_hand) == sp.zeros(2)
+    # Linear damping only: the dashpot on z and c0 on q (Coriolis terms cancel in the edgewise line).
+    assert sp.simplify(C - sp.Matrix([[c0, 0], [0, br.ct]])) == sp.zeros(2)
+    force = eom.f.subs(rest)
+    assert sp.simplify(force - sp.Matrix([f0 + m * g * a * sp.sin(Psi), m * g * sp.sin(Psi)])) == sp.zeros(2, 1)

@@ -88,7 +88,10 @@ def test_copy_cli_is_current(tmp_repo):
     assert str(tmp_repo / "generated") in proc.stdout  # the copy's own derive/ and generated/ were used
 
 
-MODEL_SOURCES = {"derive/blade_roller.py": ("blade_roller", "blade"), "derive/turbine.py": ("turbine13", "turbine16")}
+MODEL_SOURCES = {
+    "derive/blade_roller.py": ("blade_roller", "blade", "blade_tmd"),
+    "derive/turbine.py": ("turbine13", "turbine16"),
+}
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,64 @@
+"""``rollersim export-stc``: a linear TMD as an OpenFAST ServoDyn blade StC input file (`rollersim.export.stc`)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+
+def register(subparsers) -> None:
+    """Add the command to `subparsers`."""
+    s = subparsers.add_parser(
+        "export-stc",
+        help="linear TMD in each blade as an OpenFAST ServoDyn StC input file",
+        description="Write a linear tuned mass damper (Den Hartog's tuning unless --freq-ratio and "
+        "--damping-ratio are given) as an OpenFAST 4 ServoDyn structural-control input file for blade mounting, "
+        "with the ServoDyn lines that switch it on. The stiffness tunes it in operation at the rotor speed.",
+    )
+    s.add_argument("--preset", default="nrel5mw", help="blade parameters: nrel5mw (own modal analysis) or paper")
+    s.add_argument("--mass-ratio", type=float, default=0.02, help="m/m0 (-), as the roller's")
+    s.add_argument("--x0", type=float, default=45.0, help="damper position (m)")
+    s.add_argument("--x0-origin", choices=("hub", "root"), default="hub", help="origin of x0")
+    s.add_argument("--rpm", type=float, default=12.1, help="rotor speed the damper is tuned at (rpm)")
+    s.add_argument("--freq-ratio", type=float, default=None, help="omega_t/omega0 in operation (-)")
+    s.add_argument("--damping-ratio", type=float, default=None, help="c/(2 m omega_t) (-)")
+    s.add_argument("--stc-file", default="Blade_StC.dat", help="name of the StC input file")
+    s.add_argument("--out", default="rollersim-stc", help="output folder")
+    s.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Check every option, build the blade and the TMD, write the set; returns the exit status."""
+    from dataclasses import replace  # noqa: PLC0415
+
+    from rollersim.blade import params  # noqa: PLC0415
+    from rollersim.cli.simulate import check_x0  # noqa: PLC0415
+    from rollersim.core.validation import InputError, check_range  # noqa: PLC0415
+    from rollersim.export.stc import SERVODYN_LINES, tuned_frequency, write_blade_stc  # noqa: PLC0415
+
+    check_range("--mass-ratio", args.mass_ratio, 0, 1, lo_open=True)
+    check_x0(args.x0, args.x0_origin)
+    check_range("--rpm", args.rpm, 0, 30, lo_open=True, unit="rpm")
+    if (args.freq_ratio is None) != (args.damping_ratio is None):
+        raise InputError("--freq-ratio and --damping-ratio go together (neither: Den Hartog's tuning)")
+    if args.freq_ratio is not None:
+        check_range("--freq-ratio", args.freq_ratio, 0, 2, lo_open=True)
+        check_range("--damping-ratio", args.damping_ratio, 0, 1)
+    Omega = args.rpm * 2 * math.pi / 60
+    if args.preset == "nrel5mw":
+        blade = params.nrel5mw(x0=args.x0, x0_origin=args.x0_origin, Omega=Omega)
+    else:
+        blade = replace(params.preset(args.preset, x0=args.x0, x0_origin=args.x0_origin), Omega=Omega)
+    if args.freq_ratio is None:
+        tmd = params.LinearTMD.from_den_hartog(blade, args.mass_ratio)
+    else:
+        tmd = params.LinearTMD.from_tuning(blade, args.mass_ratio, args.freq_ratio, args.damping_ratio)
+    out = write_blade_stc(args.out, blade, tmd, stc_file=args.stc_file)
+    omega_t = tuned_frequency(blade, tmd)
+    print(
+        f"TMD: m = {tmd.m:.4g} kg, k = {tmd.k:.6g} N/m, c = {tmd.c:.5g} N s/m at x0 = {blade.x0_hub:g} m; "
+        f"omega_t = {omega_t:.5g} rad/s ({omega_t / (2 * math.pi):.4g} Hz) at {args.rpm:g} rpm, "
+        f"omega_t/omega0 = {omega_t / blade.omega0:.4g}, zeta_t = {tmd.damping_ratio(blade.Omega):.4g}"
+    )
+    print(f"wrote {out / args.stc_file} and {out / SERVODYN_LINES} (the ServoDyn lines that switch it on)")
+    return 0
