@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 
 
 def register(subparsers) -> None:
@@ -44,6 +45,9 @@ def run(args: argparse.Namespace) -> int:
     if args.freq_ratio is not None:
         check_range("--freq-ratio", args.freq_ratio, 0, 2, lo_open=True)
         check_range("--damping-ratio", args.damping_ratio, 0, 1)
+    stc_file = args.stc_file
+    if Path(stc_file).name != stc_file or not stc_file.endswith(".dat") or stc_file == SERVODYN_LINES:
+        raise InputError(f"--stc-file = {stc_file!r}: a plain file name ending in .dat (no folder)")
     Omega = args.rpm * 2 * math.pi / 60
     if args.preset == "nrel5mw":
         blade = params.nrel5mw(x0=args.x0, x0_origin=args.x0_origin, Omega=Omega)

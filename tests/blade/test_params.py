@@ -321,7 +321,15 @@ def test_parameter_values_of_valid_inputs(blade, damper):
         "mu": 0.031,
     }
     check_parameters(values)
-    assert set(values) == set(PARAMETER_RULES)
+    tmd = params.LinearTMD.from_den_hartog(blade, 0.02)
+    tmd_values = parameter_values(blade, tmd, None)
+    assert tmd_values == {k: values[k] for k in ("m0", "k0", "c0", "a", "b", "x0", "Omega", "g")} | {
+        "m": tmd.m,
+        "kt": tmd.k,
+        "ct": tmd.c,
+    }
+    # One table of rules for both dampers' models.
+    assert set(values) | set(tmd_values) == set(PARAMETER_RULES)
     assert "me" not in parameter_values(blade, None, 1e-3)  # the blade model has no damper parameters
     # x0 of the model is measured from the hub centre whatever the origin the user chose.
     assert parameter_values(params.paper(x0=43.5, x0_origin="root"), damper, 1e-3)["x0"] == 45.0

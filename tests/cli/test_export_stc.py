@@ -35,7 +35,7 @@ def test_writes_the_stc_file_and_servodyn_lines(tmp_path, capsys):
         (["--rpm", "-1"], "--rpm"),
         (["--freq-ratio", "0.95"], "--freq-ratio and --damping-ratio"),
         (["--freq-ratio", "3", "--damping-ratio", "0.05"], "--freq-ratio"),
-        (["--stc-file", "a/b.dat"], "stc_file"),
+        (["--stc-file", "a/b.dat"], "--stc-file"),
     ],
 )
 def test_bad_options_one_line_exit_2(tmp_path, capsys, argv, field):
