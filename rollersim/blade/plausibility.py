@@ -235,7 +235,7 @@ def design_findings(blade: BladeModal, damper: RollerDamper | LinearTMD) -> list
     if abs(blade.a) < MIN_MODE_AT_DAMPER:
         text = (
             f"the mode shape there is Φ(x0) = {blade.a:.3g}, under {MIN_MODE_AT_DAMPER:.0%} of its tip value: "
-            "a roller so near the hub hardly damps the blade"
+            "a damper so near the hub hardly damps the blade"
         )
         found.append(Finding("blade.x0", _x0_subject(blade), text, False))
     if isinstance(damper, LinearTMD):
