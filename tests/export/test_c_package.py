@@ -229,6 +229,8 @@ def test_c_ranges_are_python_ranges(case, tmp_path):
     base = case["values"]
     n = 0
     for name, rule in params.PARAMETER_RULES.items():
+        if name not in base:
+            continue  # another model's parameter (blade_tmd's kt, ct): test_every_model_has_its_rules
         for v in probe_values(rule, base):
             values = base | {name: v}
             try:
@@ -242,6 +244,15 @@ def test_c_ranges_are_python_ranges(case, tmp_path):
             assert (proc.returncode != 3) == python_ok, (name, v, proc.stderr)
             n += 1
     assert n > 40
+
+
+def test_every_model_has_its_rules():
+    # The one rule table covers every 2-DOF model's parameters, its bounds naming only that model's parameters.
+    for name in ("blade", "blade_roller", "blade_tmd"):
+        model = load_model(name)
+        rules = export_c._rules(model)
+        assert set(rules) == set(model.param_names)
+        assert all(rule is not None for rule in rules.values()), name
 
 
 @pytest.mark.parametrize(
