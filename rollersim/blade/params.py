@@ -29,7 +29,7 @@ Origin = Literal["hub", "root"]
 Layout = Literal["ball", "cylinder", "flywheel", "equivalent"]
 
 #: Relative thickness (largest thickness over chord) of the NREL 5 MW's airfoils by AeroDyn name: the largest
-#: upper-minus-lower distance at equal x/c of their public coordinates (Airfoils/*_coords.txt, NREL/ROSCO
+#: upper-minus-lower distance at equal x/c of their public coordinates (``Airfoils/*_coords.txt``, NREL/ROSCO
 #: commit fc11f43984876559c8b355e5070dd8147c4225da, Examples/Test_Cases/NREL-5MW/, computed for issue 15), which
 #: match the percentages in the names (DU40 … DU21; the NACA 64-618's last two digits, 18 %).
 RELATIVE_THICKNESS = {

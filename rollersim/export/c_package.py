@@ -45,7 +45,7 @@ from rollersim.kernel.emit import EmitError, emit_function
 from rollersim.kernel.rk4 import CHUNK
 from rollersim.kernel.templates import TEMPLATES, render_template
 
-#: The build flags of the issue, used by the exported Makefile, the tests and the benchmark. No -Wno-*.
+#: The build flags of the issue, used by the exported Makefile, the tests and the benchmark. No ``-Wno-*``.
 #: -Wdouble-promotion: the float flavour must not compute in double anywhere (an FPU without double).
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wdouble-promotion", "-O2")
 EXPORT_MANIFEST = "export.json"

@@ -1,7 +1,7 @@
 """C from a CasADi SX Function's instruction list: one lane loop per function, for any real type.
 
 The batched kernel, the single-run path and the exported C package all run the generated model through
-code emitted here (`rollersim.kernel.batched`, `rollersim.export.c_package`). Each function becomes
+code emitted here (`rollersim.kernel.batched`, `rollersim.export.c_package`). Each function becomes::
 
     static void name(const real *in0, ..., real *out0, ...)
     {
