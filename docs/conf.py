@@ -18,7 +18,7 @@ from rollersim._moved import MOVED  # noqa: E402
 
 project = "rollersim"
 author = "rollersim contributors"
-copyright = "rollersim contributors, MIT licence"  # noqa: A001 (Sphinx's name)
+copyright = "rollersim contributors, MIT licence"
 release = version = "0.2.0"
 
 extensions = [

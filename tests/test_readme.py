@@ -7,6 +7,11 @@ from pathlib import Path
 import pytest
 
 from rollersim._moved import MOVED
+from rollersim.cli.app import RAW_COMMANDS, _parser, main
+from rollersim.loads.format import write_load
+from rollersim.loads.synthetic import synthetic_load
+from rollersim.wind.iec import IECTurbulence
+from rollersim.wind.turbsim import write_bts
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -93,11 +98,6 @@ def test_readme_python_snippets_are_resized_only_where_declared():
 @pytest.fixture
 def readme_inputs(tmp_path, monkeypatch):
     """The files README's snippets name, written in a fresh working folder: a load and a TurbSim file."""
-    from rollersim.loads.format import write_load
-    from rollersim.loads.synthetic import synthetic_load
-    from rollersim.wind.iec import IECTurbulence
-    from rollersim.wind.turbsim import write_bts
-
     monkeypatch.chdir(tmp_path)
     write_load(synthetic_load(20.0, 0.01, omega0=6.67, Omega=1.27, seed=3), "f0.csv")
     write_bts("90m_15mps.bts", IECTurbulence(V_hub=15.0, turb_class="B", seed=2, duration=60.0))
@@ -132,8 +132,6 @@ CHEAP = (
 
 
 def test_readme_cheap_commands_run_as_written(tmp_path, monkeypatch, capsys):
-    from rollersim.cli.app import main
-
     monkeypatch.chdir(tmp_path)
     commands = [" ".join(c) for c in _cli_commands()]
     for command in CHEAP:
@@ -147,8 +145,6 @@ def test_readme_cheap_commands_run_as_written(tmp_path, monkeypatch, capsys):
 
 
 def test_readme_commands_parse():
-    from rollersim.cli.app import RAW_COMMANDS, _parser
-
     parser = _parser()
     commands = _cli_commands()
     assert len(commands) > 20
