@@ -159,3 +159,43 @@ def roller_rotations(theta) -> int:
     """
     turns = np.round(_series("theta", theta) / (2 * math.pi))
     return int(np.sum(np.abs(np.diff(turns))))
+
+
+def comparison_attrs(blade, damper, controlled, uncontrolled) -> dict[str, float | str]:
+    """What a controlled/uncontrolled pair concludes, as NetCDF attributes: the design, σ_q of both runs and η.
+
+    Parameters
+    ----------
+    blade : rollersim.blade.params.BladeModal
+    damper : rollersim.blade.params.RollerDamper
+    controlled, uncontrolled : rollersim.blade.simulate.SimulationResult
+        The runs with and without the damper, on the same load.
+
+    Returns
+    -------
+    dict
+        ``mass_ratio`` m/m0, ``freq_ratio`` ωd/ω0 (eq. 24), ``mu``, ``Re`` (m), ``x0`` (m from the hub centre),
+        ``m`` and ``me`` (kg, eq. 8) and ``layout``, each prefixed ``design_``; ``sigma_q0`` and ``sigma_q`` (m)
+        and ``eta`` (eq. 25). Each number has a ``…_units`` and a ``…_description`` attribute beside it (NetCDF
+        attributes have no attributes of their own; ``1`` is the unit of a ratio, as in CF).
+    """
+    values = {
+        "mass_ratio": (damper.m / blade.m0, "1", "roller mass over the blade's modal mass, m/m0"),
+        "freq_ratio": (damper.omega_d(blade) / blade.omega0, "1", "roller frequency over the blade's, omega_d/omega0"),
+        "mu": (damper.mu, "1", "rolling-friction coefficient"),
+        "Re": (damper.Re, "m", "equivalent pendulum length R - r (eq. 8)"),
+        "x0": (blade.x0_hub, "m", "damper position from the hub centre"),
+        "m": (damper.m, "kg", "roller mass"),
+        "me": (damper.me, "kg", "equivalent pendulum mass (eq. 8)"),
+        "sigma_q0": (response_stats(uncontrolled.q)["std"], "m", "standard deviation of q without the damper"),
+        "sigma_q": (response_stats(controlled.q)["std"], "m", "standard deviation of q with the damper"),
+        "eta": (
+            reduction_ratio(controlled, uncontrolled),
+            "1", "reduction ratio (sigma_q0 - sigma_q)/sigma_q0 (eq. 25)",
+        ),
+    }
+    attrs: dict[str, float | str] = {"design_layout": damper.layout}
+    for name, (value, unit, what) in values.items():
+        key = name if name in ("sigma_q0", "sigma_q", "eta") else f"design_{name}"
+        attrs |= {key: float(value), f"{key}_units": unit, f"{key}_description": what}
+    return attrs

@@ -60,6 +60,7 @@ def plot_response(
     title: str | None = None,
     omega0: float | None = None,
     Omega: float | None = None,
+    eta: float | None = None,
 ) -> Path:
     """Draw the paper's Fig. 11 panels for one or more responses and save them as a PNG, atomically.
 
@@ -80,6 +81,12 @@ def plot_response(
         The blade's edgewise frequency and the rotor speed (rad/s); when given, marked on both spectra,
         and the ω axis is cut at twice the larger of them (otherwise at 1.5 times the ω below which
         99 % of the power of every spectrum lies).
+    eta : float, optional
+        The reduction ratio of eq. (25) of the pair, written on panel (a).
+
+    Time runs from each record's first sample (a turbine load starts after its start-up), so that every
+    figure's time axis has the same origin. The lines are drawn half transparent, the first result on top:
+    where a controlled response overlaps the uncontrolled one, both stay visible.
 
     Returns
     -------
@@ -105,13 +112,15 @@ def plot_response(
         color = f"C{i % 10}"
         t = np.asarray(r.t, dtype=float)
         dt = (t[-1] - t[0]) / (t.size - 1)
+        t = t - t[0]
         series = [(ax_q, ax_aq, r.q)]
         if r.theta is not None:
             series.append((ax_th, ax_ath, r.theta))
+        z = len(items) - i  # the first result on top
         for ax_t, ax_f, x in series:
-            ax_t.plot(t, x, lw=0.6, color=color, label=r.label)
+            ax_t.plot(t, x, lw=0.6, color=color, label=r.label, alpha=0.7, zorder=z)
             omega, amplitude = fourier_amplitude(x, dt)
-            ax_f.plot(omega, amplitude, lw=0.8, color=color)
+            ax_f.plot(omega, amplitude, lw=0.8, color=color, alpha=0.8, zorder=z)
             power = np.cumsum(amplitude**2)
             if power[-1] > 0:
                 omega_top = max(omega_top, omega[np.searchsorted(power, 0.99 * power[-1])])
@@ -149,7 +158,17 @@ def plot_response(
         ax.set_ylabel(ylabel)
         ax.grid(True, lw=0.3)
     for ax in (ax_q, ax_th):
-        ax.set_xlabel("t (s)")
+        ax.set_xlabel("t (s, from the record's start)")
+    if eta is not None:
+        ax_q.text(
+            0.01,
+            0.97,
+            f"η = {100 * eta:.2f} % (eq. 25)",
+            transform=ax_q.transAxes,
+            va="top",
+            fontsize=9,
+            bbox={"facecolor": "white", "edgecolor": "0.6", "alpha": 0.9},
+        )
     for ax in (ax_aq, ax_ath):
         ax.set_xlabel("ω (rad/s)")
     ax_q.legend(fontsize=8, loc="upper right")

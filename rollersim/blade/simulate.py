@@ -18,7 +18,7 @@ from rollersim.core.artefacts import Model, load_model
 from rollersim.core.validation import InputError, check_finite, check_memory, check_range
 from rollersim.kernel.rk4 import CHUNK, DivergedError
 from rollersim.kernel.run import run_rk4
-from rollersim.loads.record import LoadRecord
+from rollersim.loads.record import LoadRecord, load_sha256
 
 #: RK4 is stable on the imaginary axis for |λ dt| < 2√2.
 RK4_STABILITY = 2 * math.sqrt(2)
@@ -117,7 +117,10 @@ class SimulationResult:
     def to_xarray(self):
         """An `xarray.Dataset` with every state and the load on coordinate ``t``, units in attributes.
 
-        A run with a roller also has the attributes ``theta_max_abs`` (max |θ|, rad) and ``roller_rotations``
+        The attributes hold the model's parameters ``p_<name>`` with ``p_<name>_units``, the statistics of q
+        (``q_mean``, ``q_std``, ``q_max``, ``q_max_abs``, ``q_rms``, m) and the load's provenance (``load_label``,
+        ``load_sha256`` of its samples, ``load_<key>`` of its `LoadRecord.meta`). A run with a roller also has the
+        attributes ``theta_max_abs`` (max |θ|, rad) and ``roller_rotations``
         (`rotations`), each with a ``…_units`` or ``…_description`` attribute beside it: NetCDF attributes
         have no attributes of their own.
         """
@@ -131,8 +134,16 @@ class SimulationResult:
             "label": self.label,
             "load_label": self.load.label,
             "load_synthetic": int(self.load.synthetic),
-            **{f"p_{k}": v for k, v in self.params.items()},
+            # The load's provenance: its generator's parameters (seed, V0, I, ...) and the sha256 of its samples.
+            **{f"load_{k}": v for k, v in self.load.meta.items() if isinstance(v, str | int | float)},
+            "load_sha256": load_sha256(self.load),
         }
+        for k, v in self.params.items():  # NetCDF attributes have no attributes: each unit stands beside its value
+            attrs[f"p_{k}"] = v
+            attrs[f"p_{k}_units"] = self.units.get(k, "")
+        for k, v in self.stats("q").items():
+            attrs[f"q_{k}"] = v
+            attrs[f"q_{k}_units"] = self.units.get("q", "m")
         if self.theta is not None:
             attrs |= {
                 "theta_max_abs": float(np.max(np.abs(self.theta))),

@@ -177,6 +177,16 @@ def _check_options(args: argparse.Namespace) -> None:
     check_design(args)
     if args.r is not None:
         check_range("--r", args.r, 0, lo_open=True, hi_open=True, unit="m")
+    flywheel = [f"--{k}" for k in ("alpha", "R0") if getattr(args, k) is not None]
+    if args.layout == "flywheel":
+        if args.r is None or len(flywheel) < 2:
+            raise InputError(
+                "--layout flywheel needs --r (m), --alpha (each rail wheel's share of m, [0, 0.5]) and --R0 (m)"
+            )
+        check_range("--alpha", args.alpha, 0, 0.5)
+        check_range("--R0", args.R0, 0, lo_open=True, hi_open=True, unit="m")
+    elif flywheel:
+        raise InputError(f"{', '.join(flywheel)} appl{'y' if len(flywheel) > 1 else 'ies'} only to --layout flywheel")
     if args.eps is not None:
         check_range("--eps", args.eps, 0, lo_open=True, hi_open=True, unit="rad/s")
     if args.load in (TURBINE_LOAD, "synthetic"):
@@ -212,7 +222,7 @@ def run(args: argparse.Namespace) -> int:
     spec = turbine_load_spec(args) if args.load == TURBINE_LOAD else None  # checked before any work
     blade = params.preset(args.preset, x0=args.x0, x0_origin=args.x0_origin)
     damper = params.RollerDamper.from_tuning(
-        blade, args.mass_ratio, args.freq_ratio, args.mu, layout=args.layout, r=args.r
+        blade, args.mass_ratio, args.freq_ratio, args.mu, layout=args.layout, r=args.r, alpha=args.alpha, R0=args.R0
     )
     plausibility.check_design(blade, damper)  # before the load is generated; simulate is told so
     if args.load == "synthetic":
@@ -261,12 +271,31 @@ def run(args: argparse.Namespace) -> int:
                 ),
             ]
         eta = analysis.reduction_ratio(runs[1], runs[0])
+        # Each file carries what the pair concludes: the design with its units, both σ_q and η (eq. 25).
+        conclusions = analysis.comparison_attrs(blade, damper, runs[1], runs[0])
         for run in runs:
             ds = run.to_xarray()
+            ds.attrs |= conclusions
             ds.to_netcdf(out.path(f"{run.label}.nc"), engine="scipy")
             if args.csv:
-                ds.to_dataframe().to_csv(out.path(f"{run.label}.csv"))
-        plots.plot_response(runs, out.path("response.png"), omega0=blade.omega0, Omega=blade.Omega)
+                write_csv_with_units(ds, out.path(f"{run.label}.csv"))
+        if args.write_params:
+            from rollersim.blade.params import parameter_values  # noqa: PLC0415
+            from rollersim.export.c_package import params_csv  # noqa: PLC0415
+
+            variant = "smooth" if args.friction == "smooth" else "sign"
+            source = (
+                f"the design of rollersim simulate (--friction {variant}: export-c "
+                f"{'--variant smooth' if variant == 'smooth' else 'without --variant'}), {blade.name} preset, "
+                f"m/m0 = {args.mass_ratio:g}, omega_d/omega0 = {args.freq_ratio:g}, mu = {args.mu:g}, "
+                f"x0 = {blade.x0_hub:g} m from the hub centre; eta = {100 * eta:.2f} % on {load.label}"
+            )
+            out.path("PARAMS.csv").write_text(
+                params_csv("blade_roller", parameter_values(blade, damper, args.eps), runs[1].dt, source),
+                encoding="utf-8",
+                newline="\n",
+            )
+        plots.plot_response(runs, out.path("response.png"), omega0=blade.omega0, Omega=blade.Omega, eta=eta)
     target = Path(args.out)
     print(f"blade {blade.name}: omega0 = {blade.omega0:.4f} rad/s, x0 = {blade.x0_hub:g} m from the hub centre")
     print(
@@ -283,8 +312,19 @@ def run(args: argparse.Namespace) -> int:
     print(f"roller rotations: {runs[1].rotations} (passages of theta over the top of the track, as sweeps count)")
     print(f"reduction ratio eta (eq. 25) = {100 * eta:.2f} %")
     written = [f"{r.label}.{ext}" for r in runs for ext in (("nc", "csv") if args.csv else ("nc",))]
+    written += ["PARAMS.csv"] if args.write_params else []
     print(f"wrote {', '.join(str(target / f) for f in [*written, 'response.png'])}")
     return 0
+
+
+def write_csv_with_units(ds, path) -> None:
+    """`ds`'s variables as CSV: the names, then their units (``-`` for none), then the rows."""
+    frame = ds.to_dataframe()
+    names = [frame.index.name, *frame.columns]
+    units = [ds[n].attrs.get("units") or "-" for n in names]
+    with open(path, "w", encoding="utf-8", newline="") as f:
+        f.write(",".join(names) + "\n" + ",".join(units) + "\n")
+        frame.to_csv(f, header=False)
 
 
 def register(subparsers) -> None:
@@ -296,12 +336,19 @@ def register(subparsers) -> None:
     s.add_argument("--mu", type=float, default=0.031, help="rolling-friction coefficient (-)")
     s.add_argument("--x0", type=float, default=45.0, help="damper position (m)")
     s.add_argument("--x0-origin", choices=("hub", "root"), default="hub", help="origin of x0")
-    s.add_argument("--layout", choices=("ball", "cylinder"), default="ball", help="roller layout")
+    s.add_argument("--layout", choices=("ball", "cylinder", "flywheel"), default="ball", help="roller layout")
     s.add_argument("--r", type=float, default=None, help="roller radius (m); ball default: steel ball of mass m")
+    s.add_argument("--alpha", type=float, default=None, help="flywheel: each rail wheel's share of m (-, [0, 0.5])")
+    s.add_argument("--R0", type=float, default=None, help="flywheel: the flywheel's radius (m)")
     add_load_options(s)
     s.add_argument("--friction", choices=("sign", "smooth"), default="sign", help="sign(theta_dot) or tanh")
     s.add_argument("--eps", type=float, default=None, help="tanh smoothing rate (rad/s; with --friction smooth)")
     s.add_argument("--backend", choices=("compiled", "vm"), default="compiled")
     s.add_argument("--out", default="rollersim-out", help="output folder")
-    s.add_argument("--csv", action="store_true", help="also write CSV")
+    s.add_argument("--csv", action="store_true", help="also write CSV (a units row below the names)")
+    s.add_argument(
+        "--write-params",
+        action="store_true",
+        help="also write PARAMS.csv, the design's parameters for the exported C simulator (rollersim export-c)",
+    )
     s.set_defaults(run=run)

@@ -30,6 +30,7 @@ import json
 import math
 import os
 import re
+import textwrap
 from collections.abc import Callable
 from pathlib import Path
 
@@ -40,7 +41,7 @@ from rollersim.blade.params import PARAMETER_RULES
 from rollersim.core import manifest
 from rollersim.core.artefacts import Model, StaleArtefactError, generated_dir, load_model, verify
 from rollersim.core.outputs import OutputSet, read_record
-from rollersim.core.validation import InputError, UserError, as_written
+from rollersim.core.validation import InputError, UserError, as_written, check_range
 from rollersim.kernel.emit import EmitError, emit_function
 from rollersim.kernel.rk4 import CHUNK
 from rollersim.kernel.templates import TEMPLATES, render_template
@@ -362,6 +363,46 @@ def _exported_files(folder: Path) -> set[str] | None:
     if not all(isinstance(f, str) and "/" not in f and f not in ("", ".", "..") for f in files):
         return recorded
     return {*files, EXPORT_MANIFEST, *(recorded or ())}
+
+
+def params_csv(model: str, values: dict[str, float], dt: float, source: str = "") -> str:
+    """The text of the exported simulator's ``PARAMS.csv`` (``{model}_sim PARAMS.csv LOAD.csv``).
+
+    Parameters
+    ----------
+    model : str
+        A generated model (e.g. ``"blade_roller"``); its manifest gives the names, their order and units.
+    values : dict of str to float
+        Every parameter of the model by name (`rollersim.blade.params.parameter_values`), SI units; an ``eps``
+        the values lack is the manifest's default (the sign-friction step does not read it).
+    dt : float
+        Time step (s).
+    source : str
+        What the values come from (a run, a design), written as a ``#`` line that the simulator skips.
+
+    Returns
+    -------
+    str
+        ``#`` lines (the source, the unit of each parameter), the header ``name,value``, one line per parameter in the
+        manifest's order and ``dt``; values in Python's shortest round-trip form, so that they read back
+        exactly.
+    """
+    m = load_model(model)
+    names = m.param_names
+    values = dict(values)
+    if "eps" in names and "eps" not in values:
+        values["eps"] = m.manifest["derivation"]["options"]["eps_default"]
+    missing = [n for n in names if n not in values]
+    if missing:
+        raise InputError(f"PARAMS.csv of {model}: no value for {', '.join(missing)}")
+    check_range("dt", dt, 0, lo_open=True, hi_open=True, unit="s")
+    units = m.units()
+    # One short '#' line each: the simulator reads lines of up to 255 characters.
+    lines = [f"# PARAMS.csv of {model} for {model}_sim"]
+    lines += [f"# {line}" for line in textwrap.wrap(" ".join(source.split()), 100)]
+    lines += [f"# {n}: {units[n] or '-'}" for n in names] + ["# dt: s", "name,value"]
+    lines += [f"{n},{float(values[n])!r}" for n in names] + [f"dt,{float(dt)!r}"]
+    return "\n".join(lines) + "\n"
 
 
 def default_out(model: str, precision: str = "double") -> Path:

@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import numbers
 
@@ -172,3 +173,11 @@ class LoadRecord:
                 f"load has {self.t.size} samples; a run of t_end={n_steps * dt:g} s at dt={dt:g} s "
                 f"needs {need} (t = 0, dt, …, t_end)"
             )
+
+
+def load_sha256(load: LoadRecord) -> str:
+    """sha256 of a load record's samples (t and f0 as little-endian float64): what a result was computed on."""
+    h = hashlib.sha256()
+    for a in (load.t, load.f0):
+        h.update(np.ascontiguousarray(a, dtype="<f8").tobytes())
+    return h.hexdigest()

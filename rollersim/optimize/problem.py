@@ -10,7 +10,6 @@ simulate`` with the same numbers run the same model.
 from __future__ import annotations
 
 import functools
-import hashlib
 import math
 from dataclasses import dataclass, field
 
@@ -20,20 +19,12 @@ from rollersim.blade import params
 from rollersim.blade.simulate import check_load
 from rollersim.core.artefacts import Model, load_model
 from rollersim.core.validation import InputError, check_range
-from rollersim.loads.record import LoadRecord
+from rollersim.loads.record import LoadRecord, load_sha256
 
 #: Design variables in their fixed order (the sensitivity directions of `rollersim.optimize.ipopt`).
 DESIGN = ("freq_ratio", "mu", "x0", "mass_ratio")
 DESIGN_UNITS = {"freq_ratio": "", "mu": "", "x0": "m", "mass_ratio": ""}
 FRICTIONS = ("sign", "smooth")
-
-
-def load_sha256(load: LoadRecord) -> str:
-    """sha256 of a load record's samples (t and f0 as little-endian float64): what a result was computed on."""
-    h = hashlib.sha256()
-    for a in (load.t, load.f0):
-        h.update(np.ascontiguousarray(a, dtype="<f8").tobytes())
-    return h.hexdigest()
 
 
 def check_mass_ratio(value: float) -> float:

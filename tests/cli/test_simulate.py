@@ -45,12 +45,12 @@ def _open(path: Path) -> xr.Dataset:
 
 @pytest.fixture(scope="module")
 def default_run(tmp_path_factory):
-    """One 60-s run of the Fig. 11 case on the synthetic load with --csv, shared by the checks below."""
+    """One 60-s run of the Fig. 11 case on the synthetic load with --csv and --write-params, shared below."""
     out = tmp_path_factory.mktemp("default")
     # capsys is function-scoped: capture by hand for a module-scoped run.
     stdout, stderr = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        rc = main(["simulate", "--load", "synthetic", "--t-end", "60", "--out", str(out), "--csv"])
+        rc = main(["simulate", "--load", "synthetic", "--t-end", "60", "--out", str(out), "--csv", "--write-params"])
     return {"rc": rc, "out": out, "stdout": stdout.getvalue(), "stderr": stderr.getvalue()}
 
 
@@ -78,6 +78,51 @@ def test_default_run_writes_netcdf_with_units(default_run):
     # The load is the documented synthetic one for the defaults (seed 0, dt 0.01, paper's ω0 and Ω).
     load = synthetic_load(60.0, 0.01, omega0=blade.omega0, Omega=blade.Omega, seed=0)
     np.testing.assert_array_equal(ctl["f0"].values, load.f0)
+
+
+def test_each_file_carries_the_design_its_statistics_and_eta(default_run):
+    out = default_run["out"]
+    ctl, unc = _open(out / "controlled.nc"), _open(out / "uncontrolled.nc")
+    blade = params.paper()
+    damper = params.RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031)
+    sigma, sigma0 = ctl["q"].values.std(), unc["q"].values.std()
+    for ds in (ctl, unc):
+        a = ds.attrs
+        # The design as given (m/m0, omega_d/omega0 to rounding) and what follows from it (eq. 8, eq. 24).
+        for key, value, unit in (
+            ("design_mass_ratio", 0.02, "1"),
+            ("design_freq_ratio", 0.952, "1"),
+            ("design_mu", 0.031, "1"),
+            ("design_x0", 45.0, "m"),
+            ("design_Re", damper.Re, "m"),
+            ("design_me", damper.me, "kg"),
+        ):
+            assert float(a[key]) == pytest.approx(value, rel=1e-12), key
+            assert a[f"{key}_units"] == unit
+            assert a[f"{key}_description"]
+        assert float(a["sigma_q0"]) == pytest.approx(sigma0, rel=1e-12)
+        assert float(a["sigma_q"]) == pytest.approx(sigma, rel=1e-12)
+        assert float(a["eta"]) == pytest.approx((sigma0 - sigma) / sigma0, rel=1e-12)
+        assert float(a["eta"]) == pytest.approx(_eta(default_run["stdout"]), abs=5.1e-5)  # printed to 0.01 %
+        # The load's provenance: its seed and the sha256 of its samples.
+        assert int(a["load_seed"]) == 0
+        assert len(a["load_sha256"]) == 64
+        assert a["q_std_units"] == "m"
+    assert ctl.attrs["load_sha256"] == unc.attrs["load_sha256"]
+    units = {k[2:-6]: v for k, v in ctl.attrs.items() if k.startswith("p_") and k.endswith("_units")}
+    assert (units["Re"], units["m0"], units["Omega"]) == ("m", "kg", "rad/s")
+    assert {k for k in ctl.attrs if k.startswith("p_") and not k.endswith("_units")} == {f"p_{k}" for k in units}
+
+
+def test_write_params_gives_the_exported_simulators_parameters(default_run):
+    lines = [line for line in (default_run["out"] / "PARAMS.csv").read_text().splitlines() if line[:1] != "#"]
+    assert lines[0] == "name,value"
+    values = dict(line.split(",") for line in lines[1:])
+    blade = params.paper()
+    expected = params.parameter_values(blade, params.RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031), None)
+    for name, value in expected.items():
+        assert float(values[name]) == value, name  # written in round-trip form: exact
+    assert float(values["dt"]) == 0.01
 
 
 def test_default_run_prints_reduction_ratio_matching_files(default_run):
@@ -108,13 +153,15 @@ def test_csv_output_matches_netcdf(default_run):
     for label, cols in (("controlled", "t,q,theta,q_dot,theta_dot,f0"), ("uncontrolled", "t,q,q_dot,f0")):
         text = (out / f"{label}.csv").read_text()
         assert text.splitlines()[0] == cols
-        table = np.loadtxt(out / f"{label}.csv", delimiter=",", skiprows=1)
+        assert text.splitlines()[1] == ",".join(UNITS[c] for c in cols.split(","))  # the units row
+        table = np.loadtxt(out / f"{label}.csv", delimiter=",", skiprows=2)
         ds = _open(out / f"{label}.nc")
         assert table.shape == (6001, len(cols.split(",")))
         for j, name in enumerate(cols.split(",")):
             np.testing.assert_allclose(table[:, j], ds[name].values, rtol=1e-15, atol=0)
     assert sorted(p.name for p in out.iterdir()) == [
         ".rollersim-output.json",
+        "PARAMS.csv",
         "controlled.csv",
         "controlled.nc",
         "response.png",
