@@ -383,8 +383,8 @@ def params_csv(model: str, values: dict[str, float], dt: float, source: str = ""
     Returns
     -------
     str
-        ``#`` lines (the source, the unit of each parameter), the header ``name,value``, one line per parameter in the
-        manifest's order and ``dt``; values in Python's shortest round-trip form, so that they read back
+        The header ``name,value``, ``#`` lines (the source, the unit of each parameter), one line per parameter
+        in the manifest's order and ``dt``; values in Python's shortest round-trip form, so that they read back
         exactly.
     """
     m = load_model(model)
@@ -398,9 +398,10 @@ def params_csv(model: str, values: dict[str, float], dt: float, source: str = ""
     check_range("dt", dt, 0, lo_open=True, hi_open=True, unit="s")
     units = m.units()
     # One short '#' line each: the simulator reads lines of up to 255 characters.
-    lines = [f"# PARAMS.csv of {model} for {model}_sim"]
+    # The header first: the simulator takes it on line 1 only.
+    lines = ["name,value", f"# PARAMS.csv of {model} for {model}_sim"]
     lines += [f"# {line}" for line in textwrap.wrap(" ".join(source.split()), 100)]
-    lines += [f"# {n}: {units[n] or '-'}" for n in names] + ["# dt: s", "name,value"]
+    lines += [f"# {n}: {units[n] or '-'}" for n in names] + ["# dt: s"]
     lines += [f"{n},{float(values[n])!r}" for n in names] + [f"dt,{float(dt)!r}"]
     return "\n".join(lines) + "\n"
 

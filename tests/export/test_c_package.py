@@ -394,3 +394,18 @@ def test_export_replaces_an_export_but_nothing_else(tmp_path, monkeypatch):
         export_c.export("blade", out)
     assert export_c.check_export(out) == []
     assert sorted(p.name for p in tmp_path.iterdir()) == ["e", "mine"]
+
+
+def test_params_csv_is_read_by_the_exported_simulator(case, tmp_path):
+    # The file `rollersim simulate --write-params` writes: comment lines (a source with commas, the units), the
+    # header, the values in round-trip form; the simulator must read it to the same trajectory, bit for bit.
+    text = export_c.params_csv(NAME, case["values"], DT, "a design, m/m0 = 0.02, on a load, seed 0")
+    assert all(len(line) < 256 for line in text.splitlines())  # main.c reads lines of up to 255 characters
+    path = tmp_path / "PARAMS.csv"
+    path.write_text(text)
+    exe = case["exe"]["double"]
+    mine, reference = run(exe, path, case["load_csv"]), run(exe, case["params_csv"], case["load_csv"])
+    assert mine.returncode == 0, mine.stderr
+    assert mine.stdout == reference.stdout
+    with pytest.raises(InputError, match="no value for m0"):
+        export_c.params_csv(NAME, {k: v for k, v in case["values"].items() if k != "m0"}, DT)
