@@ -17,8 +17,21 @@ DEL_CHANNELS = {"RootMxc1": 10.0, "RootMyc1": 10.0, "TwrBsMyt": 4.0}
 
 
 def _written_by_turbine(path: Path) -> bool:
-    """True when `path` is a NetCDF file that `rollersim turbine` wrote (its global attribute says so)."""
+    """True when `path` is a file that `rollersim turbine` wrote.
+
+    A NetCDF file whose global attribute says so, or an OpenFAST ``.out`` file whose description line does
+    (`rollersim.turbine.result.OPENFAST_SIGNATURE`).
+    """
     import xarray as xr  # noqa: PLC0415
+
+    if path.suffix.lower() == ".out":
+        from rollersim.turbine.result import OPENFAST_SIGNATURE  # noqa: PLC0415
+
+        try:
+            with open(path, encoding="ascii") as f:
+                return [f.readline() for _ in range(5)][4].startswith(OPENFAST_SIGNATURE)
+        except (OSError, UnicodeDecodeError):
+            return False
 
     try:
         with xr.open_dataset(path, engine="scipy", decode_times=False) as ds:
@@ -200,7 +213,10 @@ def _turbine(args: argparse.Namespace) -> int:
             ds.attrs[f"DEL_{name}"] = value
             definition = fatigue.describe(DEL_CHANNELS[name], duration)
             ds.attrs[f"DEL_{name}_definition"] = f"{result.units[name]}; {definition}"
-        ds.to_netcdf(staged, engine="scipy")
+        if str(args.out).lower().endswith(".out"):  # OpenFAST's text output, for NREL's post-processors
+            Path(staged).write_text(result.openfast_text(), encoding="ascii", errors="replace", newline="\n")
+        else:
+            ds.to_netcdf(staged, engine="scipy")
     a = result.attrs
     print(
         f"{a['model']}: {a['wind']}, region {a['region']}, trim {a['trim_rotor_speed_rpm']:.3f} rpm, "
@@ -328,5 +344,7 @@ def register(subparsers) -> None:
         default=True,
         help="tower potential flow on the blade stations (TwrPotent 1; default on)",
     )
-    s.add_argument("--out", default="run.nc", help="NetCDF file to write")
+    s.add_argument(
+        "--out", default="run.nc", help="file to write: NetCDF, or OpenFAST's text output when it ends in .out"
+    )
     s.set_defaults(run=_turbine)

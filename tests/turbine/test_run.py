@@ -416,3 +416,35 @@ def test_pitched_frame_channels_are_the_coned_ones_rotated_by_the_pitch(steady):
     scale = np.max(np.abs(steady["RootMyc2"]))
     np.testing.assert_allclose(steady["RootMxb2"], c * steady["RootMxc2"] - s * steady["RootMyc2"], atol=1e-12 * scale)
     np.testing.assert_allclose(steady["RootMyb2"], s * steady["RootMxc2"] + c * steady["RootMyc2"], atol=1e-12 * scale)
+
+
+def test_openfast_text_output_is_read_back_by_openfast_io(steady, tmp_path):
+    from openfast_io.FAST_output_reader import FASTOutputFile  # noqa: PLC0415  (NREL's reader of .out files)
+
+    path = tmp_path / "run.out"
+    path.write_text(steady.openfast_text())
+    out = FASTOutputFile(str(path))
+    names, units = out.info["attribute_names"], out.info["attribute_units"]
+    assert names == ["Time", *steady.channels]
+    unit = dict(zip(names, units, strict=True))
+    # OpenFAST's own spelling of the units (OpenFAST's OutListParameters: kN-m, deg, rpm, kW, kN, m).
+    assert (unit["Time"], unit["RootMxc1"], unit["BldPitch1"], unit["RotSpeed"]) == ("s", "kN-m", "deg", "rpm")
+    assert (unit["GenPwr"], unit["RotThrust"], unit["OoPDefl1"]) == ("kW", "kN", "m")
+    np.testing.assert_allclose(out.data[:, 0], steady.t, rtol=1e-7)
+    for j, name in enumerate(steady.channels, start=1):
+        # %.7e keeps 8 significant digits: a relative rounding of at most 5e-8 of each value.
+        np.testing.assert_allclose(out.data[:, j], steady[name], rtol=6e-8, atol=1e-300, err_msg=name)
+
+
+def test_cli_writes_an_openfast_out_file_and_replaces_only_its_own(tmp_path):
+    out = tmp_path / "run.out"
+    assert _cli(["turbine", "--t", "1", "--t-settle", "0", "--out", str(out)]) == 0
+    lines = out.read_text().splitlines()
+    assert lines[6].startswith("Time\t")
+    assert len(lines) == 8 + 101
+    assert _cli(["turbine", "--t", "1", "--t-settle", "0", "--out", str(out)]) == 0  # its own file: replaced
+    foreign = tmp_path / "openfast.out"
+    foreign.write_text("an OpenFAST run of mine\n")
+    with pytest.raises(OutputError, match="not written by rollersim"):
+        _cli(["turbine", "--t", "1", "--t-settle", "0", "--out", str(foreign)])
+    assert foreign.read_text() == "an OpenFAST run of mine\n"
