@@ -11,14 +11,14 @@ discretised with the Hermite cubic finite elements of `rollersim.blade.beam`. Th
 Modelling decisions:
 
 * One stiffness per direction: no flap/edge coupling and no structural twist, matching the paper's single
-  edgewise mode Φ(x3) with EI(x3) (eq. 15) and the turbine notes' §1.3 (one flap and one edge mode per
+  edgewise mode Φ(x3) with EI(x3) (eq. 15) and derive/turbine.py (one flap and one edge mode per
   blade, principal axes aligned with the rotor plane).
 * The same centrifugal stiffening for both directions. Flap motion is parallel to the rotation axis, so
   (K_E + Ω² K_G) is its whole rotating-frame stiffness. In-plane motion also has the "centrifugal
-  softening" −Ω² ∫μΦ²; it belongs to the kinetic energy (½ m0 Ω² q² in the 2-DOF model, notes §4.2 in the
+  softening" −Ω² ∫μΦ²; it belongs to the kinetic energy (½ m0 Ω² q² in the 2-DOF model and in the
   turbine model), not to k0, and it shifts every eigenvalue by −Ω² without changing the mode shape.
   `EdgewiseMode.rotating_freq_hz` and `BladeMode.rotating_freq_hz` add it back for reference.
-* No precone, no gravity in the axial force (notes §1.3, §3: the gravity part is optional and periodic).
+* No precone, no gravity in the axial force (derive/turbine.py: the gravity part is optional and periodic).
 * x3 is measured from the hub centre, and the modal integrals run over the flexible blade, x3 from
   hub_radius to tip_radius (Φ = 0 inside the hub, whose mass is not part of the blade).
 
@@ -58,7 +58,7 @@ _STIFFNESS_FIELD = {"flap": "flap_stiffness", "edge": "edge_stiffness"}
 
 
 def _axial_force(structure: BladeStructure, Omega: float, x: np.ndarray) -> np.ndarray:
-    """Centrifugal axial force F(x) = Ω² ∫_x^tip μ(ξ) ξ dξ (N), exact for piecewise-linear μ (notes §3)."""
+    """Centrifugal axial force F(x) = Ω² ∫_x^tip μ(ξ) ξ dξ (N), exact for piecewise-linear μ (the paper's eq. 15)."""
     return Omega**2 * beam.tail_integral(structure.r, structure.mass_density, x, 1)
 
 
@@ -262,7 +262,7 @@ def edgewise_mode(structure: BladeStructure, Omega: float, n_elements: int = bea
 class BladeMode:
     """First flapwise or edgewise mode of the rotating blade and the modal integrals of the turbine model.
 
-    The notation follows the turbine notes §4.1: m = ∫μΦ², S = ∫μΦ, S1 = ∫μ r Φ, k = ∫EIΦ''² and the
+    The notation of derive/turbine.py: m = ∫μΦ², S = ∫μΦ, S1 = ∫μ r Φ, k = ∫EIΦ''² and the
     centrifugal part Ω² k_G with k_G = ∫ [∫_r^tip μ(ξ) ξ dξ] Φ'² dr (§4.2). All integrals run over the
     flexible blade with r from the hub centre; Φ(tip) = 1, so the modal coordinate is the tip deflection.
 
@@ -348,7 +348,7 @@ class BladeMode:
 
     @property
     def rotating_freq_hz(self) -> float:
-        """Blade-alone frequency in the rotating frame (Hz): edge √(k/m − Ω²)/2π, flap √(k/m)/2π (notes §4.2)."""
+        """Blade-alone frequency in the rotating frame (Hz): edge √(k/m − Ω²)/2π, flap √(k/m)/2π."""
         softening = self.Omega**2 if self.direction == "edge" else 0.0
         return math.sqrt(self.stiffness / self.mass - softening) / (2 * math.pi)
 
@@ -398,7 +398,7 @@ def blade_mode(
     """Compute the first flapwise or edgewise mode of the blade spinning at `Omega` by finite elements.
 
     The centrifugal stiffening is that of the actual rotor speed: it enters the eigenproblem, so the mode
-    shape, and with it every modal integral, belongs to `Omega` (notes §4.2).
+    shape, and with it every modal integral, belongs to `Omega` (ElastoDyn's theory).
 
     Parameters
     ----------
@@ -452,7 +452,7 @@ def blade_mode(
 
 
 def cross_modal_mass(structure: BladeStructure, a: BladeMode, b: BladeMode) -> float:
-    """∫ μ Φ_a Φ_b dr (kg) of two modes computed on the same mesh (e.g. ∫μΦ_fΦ_e of notes §4.1).
+    """∫ μ Φ_a Φ_b dr (kg) of two modes computed on the same mesh (e.g. ∫μΦ_fΦ_e of the turbine model).
 
     The quadrature is that of the modes' own mesh, exact for the piecewise-polynomial integrand.
     """
@@ -509,7 +509,7 @@ def twisted_integrals(structure: BladeStructure, flap: BladeMode, edge: BladeMod
 
 @dataclass(frozen=True)
 class BladeMassIntegrals:
-    """Rigid-body mass integrals of one blade, r from the hub centre (notes §4.1: m_b, S_b1, J_b).
+    """Rigid-body mass integrals of one blade, r from the hub centre (m_b, S_b1, J_b of derive/turbine.py).
 
     Attributes
     ----------
@@ -541,7 +541,7 @@ class BladeMassIntegrals:
 
 
 def blade_mass_integrals(structure: BladeStructure) -> BladeMassIntegrals:
-    """∫μ, ∫μr, ∫μr² over the flexible blade, exact for piecewise-linear μ (notes §4.1, §10)."""
+    """∫μ, ∫μr, ∫μr² over the flexible blade, exact for piecewise-linear μ (ElastoDyn's theory)."""
     start = np.array(structure.hub_radius)
     m, s1, j = (float(beam.tail_integral(structure.r, structure.mass_density, start, p)) for p in (0, 1, 2))
     return BladeMassIntegrals(mass=m, first_moment=s1, second_moment=j, hub_radius=structure.hub_radius)

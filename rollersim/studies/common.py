@@ -7,7 +7,8 @@ blade preset, with a note on the cause of a notable difference. `rollersim.studi
 studies in order and writes the report.
 
 Loads. Every study runs on the edgewise modal load of blade 1 of the 13-DOF turbine
-(`rollersim.turbine.loads`), in the paper's reading (`LOAD_PART`, the notes' §9): the aerodynamic modal load
+(`rollersim.turbine.loads`), in the paper's reading (`LOAD_PART`, `rollersim.turbine.channels.F0_DEFINITION`): the
+aerodynamic modal load
 ``f0aero_1``, without the blade's gravity. See `LOAD_PART_WHY`.
 """
 
@@ -44,7 +45,7 @@ SEED = 1
 #: Which part of the turbine's f0 the studies use: ``"aero"`` (f0aero_1), as `simulate` and `optimize` do.
 LOAD_PART = DEFAULT_PART
 LOAD_PART_WHY = (
-    "The paper does not say which terms its f0 holds (notes §9). Its figures do: σq,0 = 0.1684 m with a mean of "
+    "The paper does not say which terms its f0 holds. Its figures do: σq,0 = 0.1684 m with a mean of "
     "0.225 m and a 'low peak' at Ω leaves room for a 1P amplitude of at most 0.24 m, but the blade's own gravity "
     "alone gives 0.44 m in the reconstructed turbine. The aerodynamic modal load (the virtual work of the BEM "
     "loads on the edgewise mode, f0aero_1) reproduces the paper's σq,0, maximum and mean to within 10 %; the "

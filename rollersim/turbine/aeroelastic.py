@@ -3,7 +3,7 @@
 `linearize` (``rollersim.turbine.linearize``) linearises the **compiled discrete step** of the coupled run
 (`rollersim.turbine.step._step_function`: controller, pitch actuator, induction update and the RK4 step of
 structure + BEM), z_{k+1} = F(z_k), so that whatever the step holds (aerodynamic states, controller, pitch) is
-in the linear model without edits here [REC]:
+in the linear model without edits here (a reconstruction choice, README 'Modelling decisions'):
 
 1. **Operating point.** The run starts at its trimmed static state (`rollersim.turbine.initial.initial_state`)
    and is settled in steady wind for `T_SETTLE_LIN` seconds towards its periodic state; then one revolution is

@@ -1,6 +1,6 @@
 """Blade-element momentum aerodynamics: a steady converged solver and compiled in-loop CasADi Functions.
 
-Element equations (notes §6.2; Ning, "A simple solution method to the blade element momentum equations with
+Element equations (AeroDyn's theory; Ning, "A simple solution method to the blade element momentum equations with
 guaranteed convergence", Wind Energy 17 (2014) 1327–1345, the method of CCBlade and of AeroDyn 15's BEMT):
 σ' = B c/(2π r), c_n = c_l cos φ + c_d sin φ, c_t = c_l sin φ − c_d cos φ, Prandtl tip and hub loss
 F = F_tip F_hub, k = σ' c_n/(4 F sin²φ), k' = σ' c_t/(4 F sin φ cos φ); momentum a = k/(1 + k) for k ≤ 2/3
@@ -12,7 +12,7 @@ sin φ (1 − k) − … for φ < 0).
   (−π/4, 0) and the (π/2, π) branches as Ning does, and solved by scipy's vectorised bracketed solver
   (`scipy.optimize.elementwise.find_root`, Chandrupatla): it always converges. Rotor thrust, torque, power,
   Cp, Ct, Cq come from the trapezoidal integral of the nodal loads, zero at the root and tip nodes.
-* **In the time loop** (notes §6.3 option A, the baseline): the induction (a, a') follows from the wind and
+* **In the time loop** (README, 'Aerodynamics'): the induction (a, a') follows from the wind and
   the rigid rotation only, and the structural velocities enter the relative inflow of the load evaluation:
   W_n = (V·e_n − v_n) − a V_x0, W_t = (v_t − V·e_t) + a' V_y0, φ = atan2(W_n, W_t), α = φ − twist − pitch,
   p_N = ½ ρ c W (c_l W_t + c_d W_n), p_T = ½ ρ c W (c_l W_n − c_d W_t). The inflow angle of the induction
@@ -31,8 +31,8 @@ structural velocities (aerodynamic damping) and belong in every Runge–Kutta st
 composes the loads with the turbine model's station kinematics and the virtual work into one Function.
 
 Stations are the AeroDyn blade nodes strictly inside (hub, tip) (a node within `END_TOL` of the root or
-tip carries no load: F → 0 there; CCBlade's and notes §6.4's convention). The virtual-work weights are
-the trapezoidal weights over all nodes, so Q = Σ w_i (J_n,iᵀ p_N,i + J_t,iᵀ p_T,i) (notes §6.4).
+tip carries no load: F → 0 there; CCBlade's convention). The virtual-work weights are
+the trapezoidal weights over all nodes, so Q = Σ w_i (J_n,iᵀ p_N,i + J_t,iᵀ p_T,i).
 """
 
 from __future__ import annotations
@@ -197,7 +197,7 @@ class BEM:
         ct = cl * s - cd_m * c
         sigma = B * chord / (2 * math.pi * r)
         F = 1
-        if opt.tip_loss:  # Prandtl (notes §6.2)
+        if opt.tip_loss:  # Prandtl (AeroDyn's theory)
             F = F * 2 / math.pi * ca.acos(ca.exp(-B / 2 * (R - r) / (r * ca.fabs(s))))
         if opt.hub_loss:
             F = F * 2 / math.pi * ca.acos(ca.exp(-B / 2 * (r - Rh) / (Rh * ca.fabs(s))))
@@ -251,7 +251,7 @@ class BEM:
         V cos(tilt) cos(cone) and the rotation Ω r cos(cone); thrust is taken along the shaft (p_N cos(cone)),
         torque about it (arm r cos(cone)), and the coefficients on the swept disc π (R_tip cos(cone))². The
         1P in-plane wind V sin(tilt) sin ψ of a tilted rotor is neglected (its effect on mean power is of
-        second order). With cone = tilt = 0 (the notes' baseline) the rotor is in pure axial flow.
+        second order). With cone = tilt = 0 the rotor is in pure axial flow.
 
         Parameters
         ----------
@@ -382,7 +382,7 @@ class BEM:
         cone: float = 0.0,
         tilt: float = 0.0,
     ) -> float:
-        """Collective pitch (rad) at which the steady aerodynamic torque equals `torque` (notes §7.2).
+        """Collective pitch (rad) at which the steady aerodynamic torque equals `torque` (the trimmed start).
 
         Parameters
         ----------
@@ -432,7 +432,7 @@ class BEM:
         return tile(self.r), tile(self.chord), tile(self.twist), tile(self.airfoil), n_blades * self.n
 
     def induction_function(self, n_blades: int | None = None, iterations: int = 1) -> ca.Function:
-        """Compiled-friendly update of the induction state, once per time step (option A, notes §6.3).
+        """Compiled-friendly update of the induction state, once per time step (README, 'Aerodynamics').
 
         ``bem_induction(phi0[m], vx0[m], vy0[m], pitch[B]) -> (phi0_next[m], a[m], ap[m])``, m = B·n elements,
         blade-major. vx0 = V_wind·e_n (m/s), vy0 = Ω r cos(cone) (m/s, rigid rotation only), pitch per blade
@@ -477,7 +477,7 @@ class BEM:
         )
 
     def loads_function(self, n_blades: int | None = None) -> ca.Function:
-        """Element loads with the structural velocities in the inflow (option A, notes §6.3).
+        """Element loads with the structural velocities in the inflow (README, 'Aerodynamics').
 
         ``bem_loads(a[m], ap[m], vx0[m], vy0[m], wn[m], wt[m], pitch[B]) -> (p_n[m], p_t[m], alpha[m])`` with
         wn = V_wind·e_n − v_n and wt = v_t − V_wind·e_t the relative inflow from the wind and the absolute
@@ -519,7 +519,7 @@ class BEM:
         u is the wind speed along X1 at each element (m/s; uniform V0, or turbulence sampled at the previous
         `pos`), a, ap the induction state of `induction_function`. vx0 = u e_n·X1 and vy0 = Ω r cos(cone) are
         the rigid-rotor inflow that `induction_function` takes; wn = u e_n·X1 − v_n, wt = v_t − u e_t·X1 the
-        relative inflow with the structural velocities (option A); Q = Σ w (J_nᵀ p_n + J_tᵀ p_t) (notes §6.4).
+        relative inflow with the structural velocities (option A); Q = Σ w (J_nᵀ p_n + J_tᵀ p_t).
 
         The station kinematics are inlined for the constant station data and common subexpressions merged, so
         each blade's frame (azimuth, tilt, cone, tower-top rotations) is computed once, not once per station:
@@ -570,7 +570,7 @@ class BEM:
         )
 
     def generalized_forces(self, p_n, p_t, J_n, J_t):
-        """Generalised aerodynamic forces by virtual work (notes §6.4): Σ_i w_i (J_n,iᵀ p_N,i + J_t,iᵀ p_T,i).
+        """Generalised aerodynamic forces by virtual work: Σ_i w_i (J_n,iᵀ p_N,i + J_t,iᵀ p_T,i).
 
         Parameters
         ----------

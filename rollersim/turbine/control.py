@@ -1,4 +1,4 @@
-"""The NREL 5 MW baseline controller (Jonkman et al. 2009, ch. 7; notes §7) as discrete CasADi updates.
+"""The NREL 5 MW baseline controller (Jonkman et al. 2009, ch. 7) as discrete CasADi updates.
 
 Generator-torque law on the filtered generator speed ω_f (HSS, rad/s), as the baseline ``DISCON.f90``:
 region 1 (T = 0) up to VS_CtInSp; region 1½, a line to region 2 at VS_Rgn2Sp; region 2, T = K ω_f² with
@@ -16,14 +16,15 @@ DISCON's PitCom(1). The generator-speed low-pass is the exact zero-order-hold di
 
 Pitch actuator: by default ideal, pitch = command, as in OpenFAST, where ElastoDyn takes ServoDyn's
 BlPitchCom as the blade pitch (``y%BlPitch = u%BlPitchCom``: no actuator dynamics) and the baseline DISCON
-controller commands pitch angles (avrSWAP(10) = 0). Optionally (`actuator_time_constant` τ_a > 0, notes §7.3,
+controller commands pitch angles (avrSWAP(10) = 0). Optionally (`actuator_time_constant` τ_a > 0, ServoDyn's pitch
+actuator,
 the seed paper's "first-order filter for actuator delay") a first-order lag τ_a θ̇ + θ = θ_c, discretised
 exactly for a constant command over the step, then clamped to the rate limit:
 θ ← θ + clamp((θ_c − θ)(1 − e^(−Δt/τ_a)), ±8°/s·Δt).
 
 Units: the controller works on the high-speed shaft (HSS) as DISCON; the gains are per HSS rad/s. On the
 low-speed shaft (LSS) with a rigid gearbox, ω_g = N Ω and T_LSS = N T_g (`hss_speed`, `lss_torque`), so
-K_P,LSS = N K_P and K_I,LSS = N K_I (notes §7.2's pitfall: unscaled gains on Ω make the loop 97× weak).
+K_P,LSS = N K_P and K_I,LSS = N K_I (a pitfall: unscaled gains on Ω make the loop 97× weak).
 
 State layout of `Baseline.step` (discrete, one update per time step Δt, evaluated inside the compiled time
 loop): ``xc = [omega_f, z, theta_cmd, torque]``: filtered generator speed (rad/s, HSS), integral of the
@@ -261,7 +262,7 @@ class Baseline:
     # --- initialisation ------------------------------------------------------------------------------
 
     def initial_state(self, omega_gen: float, pitch: float) -> np.ndarray:
-        """Controller state in steady operation at generator speed `omega_gen` and trim `pitch` (notes §7.2).
+        """Controller state in steady operation at generator speed `omega_gen` and trim `pitch` (the trimmed start).
 
         The integral is DISCON's start-up value IntSpdErr = PitCom/(GK K_I), so that the PI reproduces
         `pitch` at zero speed error; the torque is the law's value there.
@@ -290,7 +291,7 @@ def steady_operating_point(
     Q_aero(V, Ω, 0) = N T_g(N Ω) on the torque law (regions 1½, 2, 2½ and constant power up to PC_RefSpd).
     When even PC_RefSpd cannot be held at zero pitch, the rotor runs at PC_RefSpd/N and the pitch is trimmed
     to the rated torque (region 3, `BEM.trim_pitch`). Rigid drivetrain and rotor, steady BEM with the given
-    precone and shaft tilt (azimuth-averaged, `BEM.steady`; 0 and 0 is the notes' baseline geometry, §1.3).
+    precone and shaft tilt (azimuth-averaged, `BEM.steady`).
 
     Parameters
     ----------

@@ -3,8 +3,8 @@
 `build` assembles a `Coupled` run from the wind (`rollersim.turbine.wind_input`), the structure, the
 aerodynamic blade, the controller and an optional roller damper:
 
-* the steady operating point of the rigid rotor in the wind's initial speed (`operating_point`, notes §7.2
-  [REC]): region 2 from the torque law's balance with the steady BEM torque at zero pitch, region 3 at the
+* the steady operating point of the rigid rotor in the wind's initial speed (`operating_point`):
+  region 2 from the torque law's balance with the steady BEM torque at zero pitch, region 3 at the
   reference speed with constant power and the BEM trim pitch; the blade modes are computed at that speed;
 * the generated model, ``turbine13`` or, with a roller in each blade, ``turbine16``;
 * the run vector p: the model's parameters, the station values s̃ (`N_BASIS` per BEM station) and the

@@ -1,6 +1,6 @@
 """The start of a coupled turbine run: the trimmed initial state at its static equilibrium, the dt check.
 
-Initialisation (notes §7.2) [REC]: the steady operating point of the rigid rotor
+Initialisation (a reconstruction choice, README 'Modelling decisions'): the steady operating point of the rigid rotor
 (`rollersim.turbine.coupled.operating_point`: region 2 from the torque law's balance with the steady BEM
 torque at zero pitch, region 3 at the reference speed with constant power and the BEM trim pitch); the rotor
 spins at that speed (q̇12 = Ω, q̇13 = N Ω), the blade modes are computed at it, the controller starts in its

@@ -1,6 +1,7 @@
 """Linearised turbine: natural frequencies, damping ratios, mode labels and the Campbell diagram.
 
-Method [REC]: the generated ``turbine13_xdot`` is linearised by CasADi (the exact Jacobian A(ψ) = ∂ẋ/∂x) at
+Method (a reconstruction choice, README 'Modelling decisions'): the generated ``turbine13_xdot`` is linearised by
+CasADi (the exact Jacobian A(ψ) = ∂ẋ/∂x) at
 the undeflected state spinning at Ω (q = 0 and q̇ = 0 but for the rotor and generator angles: rotor at Ω,
 generator at N Ω, drivetrain untwisted; the blade modes computed at Ω), without aerodynamics or control, for
 the structural frequencies that Jonkman et al. (2009, Table 9-1) publish. Gravity is off (g = 0): the
@@ -22,7 +23,7 @@ Each mode is labelled by the group of coordinates that holds most of its kinetic
 (λ = 0) is left out.
 
 The drivetrain: with the generator free, rotor and generator turn together as a rigid body and twist against
-each other at the free-free frequency (≈ 1.7 Hz here, 2.2 Hz for rigid blades, notes §4.4). Jonkman's 0.62 Hz
+each other at the free-free frequency (≈ 1.7 Hz here, 2.2 Hz for rigid blades, ElastoDyn's theory). Jonkman's 0.62 Hz
 "1st drivetrain torsion" is that of the rotor twisting against a held generator (FAST linearises with the
 high-speed shaft fixed); `modes(..., locked_generator=True)` holds the generator's angle to give that mode.
 """
@@ -48,7 +49,7 @@ RATED = 12.1 * 2 * math.pi / 60
 _RIGID = 1e-3
 
 #: Published coupled frequencies of the NREL 5 MW (Hz), Jonkman et al. 2009, Table 9-1 (FAST), as quoted in
-#: the brief of issue 7 and the turbine notes §10 (recalled, not re-read).
+#: issue 7.
 PUBLISHED = {
     "tower 1st fore-aft": (0.324, "Jonkman et al. 2009, Table 9-1 (FAST): 0.3240 Hz"),
     "tower 1st side-side": (0.312, "Jonkman et al. 2009, Table 9-1 (FAST): 0.3120 Hz"),

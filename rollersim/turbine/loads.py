@@ -383,7 +383,8 @@ def turbine_load(spec: LoadSpec, *, part: str = DEFAULT_PART, progress: Callable
     """Blade 1's edgewise modal load of `spec` as a `rollersim.LoadRecord`, from the cache (generated once).
 
     `part` ``"total"`` is f0_1 (every term the 2-DOF model lacks, `rollersim.turbine.channels.F0_DEFINITION`),
-    ``"aero"`` its aerodynamic part f0aero_1 alone (the notes' §9 reading of the paper's f0, without gravity
+    ``"aero"`` its aerodynamic part f0aero_1 alone (the reading of the paper's f0 in
+    `rollersim.turbine.channels.F0_DEFINITION`, without gravity
     and the inertial coupling); both come from the same cached run.
     """
     from rollersim.loads.format import read_load  # noqa: PLC0415

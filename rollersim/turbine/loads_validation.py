@@ -209,12 +209,12 @@ def section(out_dir: str | os.PathLike, quick: bool = False, progress: Callable[
         f"{seeds[0]['gravity_1p'] / np.sqrt(2):.3f} m, above the paper's whole σq,0 = 0.1684 m (which bounds "
         f"its 1P amplitude by 0.1684 √2 = 0.238 m). The resonant part at ω0 is small ({p0.mean():.4f} m): the "
         "difference is the size of the gravity term of the reconstructed 13-DOF model (Se from the NREL 5 MW "
-        "mode shape and mass; notes §1–5), not the turbulence. The mean (the blade's static in-plane "
+        "mode shape and mass; derive/turbine.py), not the turbulence. The mean (the blade's static in-plane "
         "deflection under the mean aerodynamic torque) is within 15–20 % of the paper's;",
         "* aerodynamic damping in f0: f0 carries the aerodynamic damping of the undamped blade's motion as it "
         "happened (open loop, `F0_DEFINITION`), so a blade other than the turbine's own (the paper blade "
         "column) sees a load tuned to another response;",
-        "* reconstruction choices of the notes' [REC] items (BEM induction update, controller start, "
+        "* reconstruction choices (README, 'Modelling decisions': BEM induction update, controller start, "
         "30-s start-up discarded) and the seed: the scatter column states how far chance alone moves each "
         "figure.",
         "",

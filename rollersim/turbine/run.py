@@ -44,7 +44,7 @@ from rollersim.turbine.structure import TurbineStructure, nrel5mw_turbine
 from rollersim.turbine.unsteady import AeroOptions
 from rollersim.turbine.wind_input import FieldWind, as_wind
 
-#: Start-up time simulated before the record and discarded (s), notes §7.2 ("discard the first 60–100 s"):
+#: Start-up time simulated before the record and discarded (s):
 #: from the trimmed start the slowest transient left, the tower's side-side mode (ζ ≈ 1 %, no aerodynamic
 #: damping), decays by e^(−ζ ω t) ≈ 0.55 in 30 s (ζ = 1 %, ω = 2.0 rad/s); the record starts after that.
 T_SETTLE = 30.0

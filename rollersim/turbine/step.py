@@ -8,7 +8,7 @@ One time step (`_step_function`) is one CasADi Function:
 2. the BEM induction state φ0 (one inflow angle per blade station) takes its Newton update from the inflow
    at the step start (`BEM.induction_function`): with `AeroOptions.induction` ``"quasi-steady"`` the relative
    inflow including the structural velocities (AeroDyn's BEMT), ``"frozen"`` the wind and the rigid rotation
-   (notes §6.3 option A); a, a' are held over the step, and so are the induced velocities of the loads: a V_x,
+   (README, 'Aerodynamics'); a, a' are held over the step, and so are the induced velocities of the loads: a V_x,
    a' V_y, or with dynamic inflow the DBEMT state (`rollersim.turbine.unsteady`), which, like the
    dynamic-stall state f_s, takes its update once per step from the step start's values;
 3. fixed-step RK4 of the structure. Each of the four stages evaluates the exact station kinematics mapped
@@ -254,7 +254,7 @@ def _virtual_work_fn(c: Coupled) -> ca.Function:
 
 
 def _aero(c: Coupled, g, kin, alpha, d0, d1, pitch, un, ut, fs, p, dynamic_stall: bool):
-    """BEM loads at the stations and their generalised forces (MX), notes §6.3–6.4.
+    """BEM loads at the stations and their generalised forces (MX), README 'Aerodynamics'.
 
     The relative inflow of the interface (turbine_interface.md): wn = V·e_n − v_n, wt = v_t − V·e_t, with V
     the wind at the stations' actual positions and g the tower factors (None without the tower); un, ut the

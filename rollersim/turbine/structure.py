@@ -6,17 +6,17 @@ the parameter values of the generated 13/16-DOF models (`generated/turbine13.jso
 speed: it runs the blade's flap and edge modal analysis with the centrifugal stiffening of that speed
 (`rollersim.blade.modal.blade_mode`) and the tower-top reduction (`rollersim.turbine.tower`).
 
-Sign conventions are those of the model (derive/turbine.py, after the turbine notes §1.2): `overhang` > 0
+Sign conventions are those of the model (derive/turbine.py): `overhang` > 0
 puts the rotor apex upwind of the yaw axis (= −OverHang of ElastoDyn), `tilt_deg` > 0
 raises the hub (= −ShftTilt), `cone_deg` > 0 tilts the blades upwind (= −PreCone).
 
-Modelling decisions ([REC] items of the notes, each documented where it is made):
+Modelling decisions (reconstruction choices, each documented where it is made):
 
 * Blade damping: modal viscous c = 2 ζ √(k m) with k = k_E + Ω² k_G at the rotor speed of the modes, the
   2-DOF model's c0 = 2 ζ0 m0 ω0 (the in-plane −Ω² m softening left out, as there).
 * Tower: 2-shape Ritz model per plane (`rollersim.turbine.tower`); its damping is stiffness-proportional,
   C = (2 ζ/ω1) K, with ω1 the first frequency of the plane with the rigid rotor–nacelle assembly (RNA) on
-  top (`rna_top_mass_matrix`), notes §4.2.
+  top (`rna_top_mass_matrix`).
 * Tower gravity: the model places the tower top at a fixed height, so the P-delta destiffening of the
   tower under its own weight and the RNA's (ElastoDyn includes it) is added to the tower-top stiffness
   here (`tower_gravity=True`); it is the only g-dependent term of K_twr.
@@ -499,7 +499,7 @@ def model_parameters(
         if tower_gravity:
             stiffness = stiffness + top.gravity_stiffness(turbine.gravity, turbine.rna_mass)
         omega1 = 2 * math.pi * top.frequencies_hz(turbine.rna_top_mass_matrix(plane), stiffness - top.stiffness)[0]
-        damping = 2 * top.damping_ratio / omega1 * stiffness  # stiffness-proportional, ζ at ω1 (notes §4.2)
+        damping = 2 * top.damping_ratio / omega1 * stiffness  # stiffness-proportional, ζ at ω1
         for matrix, letter in ((top.mass, "M"), (stiffness, "K"), (damping, "C")):
             p[f"{letter}{prefix}_uu"] = float(matrix[0, 0])
             p[f"{letter}{prefix}_ut"] = float(matrix[0, 1])
@@ -619,18 +619,18 @@ _PUBLISHED = {
     "blade mass": (17740.0, "kg", "Jonkman et al. 2009, as quoted in shared/data/nrel5mw/README.md"),
     "rotor inertia about the shaft": (38759228.0, "kg m^2", "Jonkman et al. 2009, as quoted there (with precone)"),
     "1st flap, parked": (0.685, "Hz", "Jonkman et al. 2009, Table 9-1: 0.67-0.70 Hz (coupled)"),
-    "1st flap, 12.1 rpm": (0.734, "Hz", "turbine notes §10 [CALC], ElastoDyn polynomial"),
+    "1st flap, 12.1 rpm": (0.734, "Hz", "the deck's ElastoDyn mode-shape polynomials"),
     "1st edge, parked": (1.08, "Hz", "Jonkman et al. 2009, Table 9-1: 1.079-1.090 Hz (coupled)"),
-    "1st edge, 12.1 rpm (rotating frame)": (1.104, "Hz", "turbine notes §10 [CALC], ElastoDyn polynomial"),
+    "1st edge, 12.1 rpm (rotating frame)": (1.104, "Hz", "the deck's ElastoDyn mode-shape polynomials"),
     "tower 1st fore-aft with RNA": (0.324, "Hz", "Jonkman et al. 2009, Table 9-1 (FAST)"),
     "tower 1st side-side with RNA": (0.312, "Hz", "Jonkman et al. 2009, Table 9-1 (FAST)"),
-    "tower-top K_uu": (5.052e6, "N/m", "turbine notes §4.3 [CALC]"),
-    "tower-top K_ut": (-1.615e8, "N", "turbine notes §4.3 [CALC]"),
-    "tower-top K_tt": (8.047e9, "N m/rad", "turbine notes §4.3 [CALC]"),
-    "tower Ritz M_uu": (8.559e4, "kg", "turbine notes §4.3 [CALC]"),
-    "tower Ritz M_ut": (-8.860e5, "kg m", "turbine notes §4.3 [CALC]"),
-    "tower Ritz M_tt": (1.1347e7, "kg m^2", "turbine notes §4.3 [CALC]"),
-    "tower torsion stiffness": (2.22e9, "N m/rad", "turbine notes §4.3 [CALC], thin tube"),
+    "tower-top K_uu": (5.052e6, "N/m", "2-shape Ritz model, rollersim.turbine.tower"),
+    "tower-top K_ut": (-1.615e8, "N", "2-shape Ritz model, rollersim.turbine.tower"),
+    "tower-top K_tt": (8.047e9, "N m/rad", "2-shape Ritz model, rollersim.turbine.tower"),
+    "tower Ritz M_uu": (8.559e4, "kg", "2-shape Ritz model, rollersim.turbine.tower"),
+    "tower Ritz M_ut": (-8.860e5, "kg m", "2-shape Ritz model, rollersim.turbine.tower"),
+    "tower Ritz M_tt": (1.1347e7, "kg m^2", "2-shape Ritz model, rollersim.turbine.tower"),
+    "tower torsion stiffness": (2.22e9, "N m/rad", "thin tube, rollersim.turbine.tower"),
 }
 
 

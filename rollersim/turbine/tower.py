@@ -1,6 +1,6 @@
 """The tower: ElastoDyn distributed properties → the tower-top 2×2 stiffness and mass of each bending plane.
 
-Method (turbine notes §4.3, the 2-shape Ritz model). The tower is an Euler–Bernoulli cantilever clamped at
+Method (the 2-shape Ritz model). The tower is an Euler–Bernoulli cantilever clamped at
 its base, with μ(z) and EI(z) linear between the ElastoDyn stations, discretised with the Hermite cubic
 finite elements of `rollersim.blade.beam.beam_fe`. Each bending plane is reduced to its tower-top displacement
 and slope (u, du/dz) by static (Guyan) condensation:
@@ -15,7 +15,7 @@ With a heavy rotor–nacelle assembly (RNA) on top, the first bending mode is cl
 a top force, so this 2-DOF reduction keeps the first tower frequency within 0.02 % of the full FE model with
 the same top body (0.05 % tested); the second bending mode of each plane is not represented faithfully.
 
-Why not ElastoDyn's mode-shape polynomials (the notes' alternative): they are fitted by BModes for one
+Why not ElastoDyn's mode-shape polynomials: they are fitted by BModes for one
 particular RNA, and a generalised coordinate per mode does not give the 5-DOF tower-top description
 (translation and slope) the turbine model is written in.
 
@@ -23,7 +23,7 @@ Gravity (P-delta) destiffening, −∫ N(z) ψ_i' ψ_j' dz with the compression 
 the top mass, is available separately (`TowerTopPlane.gravity_stiffness`); it lowers the first frequency by
 about 1.7 % for the NREL 5 MW (ElastoDyn has the same terms, KTFAGrav and the tower-top-mass part).
 
-Tower torsion (q11) is not in ElastoDyn. Following notes §4.3 [REC], a thin circular steel tube has
+Tower torsion (q11) is not in ElastoDyn. As a reconstruction choice, a thin circular steel tube has
 GJ = (G/E) 2 EI and polar mass moment μ r² = 2 (ρ/E) EI per unit length (I = π r³ t, μ = 2π r t ρ), so both
 follow from EI alone with E = 210 GPa, G = 80.8 GPa and ρ = 8500 kg/m³ (Jonkman et al. 2009, Sec. 6:
 the effective density includes paint, bolts, welds and flanges).
@@ -192,7 +192,7 @@ class TowerTopPlane:
     Attributes
     ----------
     plane : {"fore-aft", "side-side"}
-        Fore-aft pairs (q7, q10), side-side (q8, q9) in the turbine notes §1.1; both use u and its slope.
+        Fore-aft pairs (q7, q10), side-side (q8, q9) of derive/turbine.py; both use u and its slope.
     stiffness : numpy.ndarray
         2×2 top stiffness [[N/m, N], [N, N m/rad]] (condensed FE stiffness = inverse top flexibility).
     mass : numpy.ndarray
@@ -244,7 +244,7 @@ class TowerTopPlane:
         return np.sqrt(omega2) / (2 * math.pi)
 
     def stiffness_proportional_damping(self, omega1: float) -> np.ndarray:
-        """C = (2 ζ / ω1) K (2×2, N s/m, N s, N m s/rad): ζ at the first frequency `omega1` (rad/s), notes §4.2."""
+        """C = (2 ζ / ω1) K (2×2, N s/m, N s, N m s/rad): ζ at the first frequency `omega1` (rad/s)."""
         check_range("omega1", omega1, 0.0, lo_open=True, unit="rad/s")
         return 2 * self.damping_ratio / omega1 * self.stiffness
 
@@ -266,7 +266,7 @@ def tower_fe(tower: TowerStructure, plane: Plane, n_elements: int = DEFAULT_N_EL
 
 
 def tower_top_plane(tower: TowerStructure, plane: Plane, n_elements: int = DEFAULT_N_ELEMENTS) -> TowerTopPlane:
-    """Reduce one bending plane of the tower to its top (notes §4.3): static condensation + Ritz mass.
+    """Reduce one bending plane of the tower to its top: static condensation + Ritz mass.
 
     Parameters
     ----------
@@ -360,7 +360,7 @@ def fixed_base_frequency_hz(
 
 
 def torsion_stiffness(tower: TowerStructure, shear_modulus: float = STEEL_G, young_modulus: float = STEEL_E) -> float:
-    """Tower-top torsional stiffness 1 / ∫ dz / GJ (N m/rad), thin circular tube GJ = (G/E) 2 EI (notes §4.3).
+    """Tower-top torsional stiffness 1 / ∫ dz / GJ (N m/rad), thin circular tube GJ = (G/E) 2 EI.
 
     EI is the mean of the fore-aft and side-side values (equal for the NREL 5 MW); GJ is then linear between
     stations and the integral is exact.

@@ -1,6 +1,7 @@
 """Rotational sampling: the wind seen by points moving in the rotor plane, by interpolation in the grid.
 
-Bilinear interpolation in (y, z) and linear in time between the two bracketing planes (notes §8.4). Taylor's
+Bilinear interpolation in (y, z) and linear in time between the two bracketing planes (InflowWind's full-field
+interpolation). Taylor's
 hypothesis makes the plane at time t the field at the rotor; the small downwind motion of a blade point
 (tower top, flap) is not turned into a time shift (0.5 m at 15 m/s is 0.03 s, a hundredth of the
 correlation time L/V0 ≈ 10 s).
@@ -17,7 +18,7 @@ Three forms, for the three ways a time loop can use them:
 
 Blade j (j = 0, 1, 2) of a rotor at azimuth ψ (ψ = 0 blade 1 up, rotation about +X1, the downwind axis) is at
 ψ_j = ψ + 2π j / n_blades, and its point at radius r at y = y_hub − r sin ψ_j, z = z_hub + r cos ψ_j
-(notes §1.2, §8.4, and the frames of the turbine model, derive/turbine.py: X2 lateral, left looking downwind).
+(the frames of the turbine model, derive/turbine.py: X2 lateral, left looking downwind).
 """
 
 from __future__ import annotations
@@ -85,7 +86,7 @@ def blade_positions(psi, r, z_hub: float, n_blades: int = 3, hub_y=0.0, hub_z=0.
     psi_j = psi[:, None, None] + 2 * math.pi * np.arange(n_blades)[None, :, None] / n_blades
     hy = np.broadcast_to(np.asarray(hub_y, dtype=float), psi.shape)[:, None, None]
     hz = np.broadcast_to(np.asarray(hub_z, dtype=float), psi.shape)[:, None, None]
-    # notes §8.4: y = −r sin ψ_j, z = z_hub + r cos ψ_j.
+    # InflowWind's full-field interpolation: y = −r sin ψ_j, z = z_hub + r cos ψ_j.
     return hy - r * np.sin(psi_j), z_hub + hz + r * np.cos(psi_j)
 
 

@@ -1,6 +1,6 @@
 """TurbSim binary full-field files (.bts): stream them in and out, so fields from TurbSim or pyconturb drive the model.
 
-Format (TurbSim User's Guide, Annex D; the same layout as openfast-io's `TurbSimFile`, notes §8.5): a
+Format (TurbSim User's Guide, Annex D; the same layout as openfast-io's `TurbSimFile`): a
 little-endian header ``<h4l12fl`` (70 bytes: int16 ID 7 or 8 (periodic); int32 nz, ny, n_tower, nt; float32
 dz, dy, dt, u_hub, z_hub, z_bottom; float32 (slope, offset) for u, v, w; int32 n_char), the description
 (n_char bytes), then per time step int16 values with the component fastest, then y, then z, followed by the

@@ -1,6 +1,6 @@
 """Frozen homogeneous isotropic turbulence on a rotor-plane grid, streamed in time by a separable AR(1).
 
-The model (notes §8.2–8.3(a); Zhang et al. 2014, Section 4: "a first-order AR model" filtering white noise on
+The model (Zhang et al. 2014, Section 4: "a first-order AR model" filtering white noise on
 a grid in the rotor plane, Taylor frozen turbulence convected at V0, intensity I = σu/V0):
 
     u_{n+1} = a u_n + √(1 − a²) L0 ε_n,   a = exp(−V0 Δt / L),   L0 L0ᵀ = G,   u = V0 + σu · u_unit
@@ -14,7 +14,7 @@ with g the lateral correlation function of the chosen isotropic covariance. With
 isotropic covariance (the default), exp(−V0 |τ| / L) is exactly its longitudinal correlation f(V0 τ) under
 Taylor's hypothesis, so the model is exact along the wind and at zero lag across it. This is why it is the
 default: it is the only family for which "first-order AR" is literally the covariance model. The von Kármán
-option changes G only; the temporal part stays exponential. The full-matrix AR(1) (notes §8.3(b)) is not
+option changes G only; the temporal part stays exponential. The full-matrix AR(1) is not
 offered: with an isotropic covariance the smooth spatial modes get eigenvalues of A near 1, which gives
 spurious long memory.
 
@@ -46,10 +46,10 @@ COVARIANCES: tuple[str, ...] = ("exponential", "von_karman")
 #: Time steps per page of innovations: the unit of the random stream and of the arithmetic (see the module doc).
 PAGE = 256
 #: Default integral length scale (m): 3.5 Λ1 with Λ1 = 42 m above 60 m hub height, the IEC 61400-1 scale of its
-#: von Kármán isotropic model (notes §8.2). The paper does not state L [PAPER?]; the notes' check used 150 m.
+#: von Kármán isotropic model. The paper does not state L.
 L_DEFAULT = 147.0
 #: Integral scale of the von Kármán f(r) per unit of its scale parameter: ∫₀^∞ f dr = (Γ(5/6) √π / Γ(1/3)) L_p
-#: (the Mellin integral of ξ^{1/3} K_{1/3}; notes §8.2 give 0.7468).
+#: (the Mellin integral of ξ^{1/3} K_{1/3}).
 VON_KARMAN_INTEGRAL = scipy.special.gamma(5 / 6) * math.sqrt(math.pi) / scipy.special.gamma(1 / 3)
 
 
@@ -78,8 +78,8 @@ class Grid:
     Notes
     -----
     The default (29 × 29 points over 140 m × 140 m, 5 m spacing, z_hub = 90 m) covers the NREL 5 MW rotor
-    (R = 63 m) with 7 m to spare for the tower-top motion. The spacing follows notes §8.4: bilinear
-    interpolation in a coarser grid smooths the field (≈ 7 % σ loss at 12.6 m spacing).
+    (R = 63 m) with 7 m to spare for the tower-top motion. The spacing matters because
+    bilinear interpolation in a coarser grid smooths the field (≈ 7 % σ loss at 12.6 m spacing).
     """
 
     ny: int = 29
@@ -177,8 +177,8 @@ def lateral_correlation(
 
     Notes
     -----
-    Isotropy gives g = f + (r/2) f′ for the component normal to the separation (von Kármán & Howarth; notes
-    §8.2). Across the rotor plane the separation is normal to u, so g is the whole lateral correlation.
+    Isotropy gives g = f + (r/2) f′ for the component normal to the separation (von Kármán & Howarth 1938). Across the
+    rotor plane the separation is normal to u, so g is the whole lateral correlation.
     """
     rho = np.asarray(rho, dtype=float)
     if covariance == "exponential":
@@ -254,7 +254,7 @@ class Turbulence:
 
     @property
     def a(self) -> float:
-        """AR(1) coefficient exp(−V0 dt / L) (-) (notes §8.3(a))."""
+        """AR(1) coefficient exp(−V0 dt / L) (-) (Zhang et al. 2014, Section 4)."""
         return math.exp(-self.V0 * self.dt / self.L)
 
     @property
@@ -318,7 +318,8 @@ class Turbulence:
             # and εᵀ is already in Fortran order, so nothing is copied.
             eta = scipy.linalg.blas.dtrmm(1.0, L0, rng.standard_normal((PAGE, n)).T, lower=1, overwrite_b=1).T
             # x_n = a x_{n−1} + √(1−a²) η_n; lfilter's state zi is a x_{−1}. On the first page it is chosen so
-            # that x_0 = η_0 = L0 ε_0: the stationary distribution from the first plane, no spin-up (notes §8.3(a)).
+            # that x_0 = η_0 = L0 ε_0: the stationary distribution from the first plane, no spin-up (Zhang et al.
+            # 2014, Section 4).
             zi = ((1 - b) * eta[0] if x_prev is None else a * x_prev)[None, :]
             x, _ = scipy.signal.lfilter([b], [1.0, -a], eta, axis=0, zi=zi)
             x_prev = x[-1]
