@@ -766,8 +766,31 @@ def grid_optimum(ds, mass_ratio: float, x0: float | None = None) -> dict[str, fl
     }
 
 
+def common_levels(eta_percent, n: int = 21) -> np.ndarray:
+    """`n` contour levels (%) spanning every finite η of a sweep: one colour scale for all its panels.
+
+    A sweep whose η is constant (or has no finite value) gets levels around that value, so that contouring works.
+    """
+    finite = np.asarray(eta_percent, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    if hi - lo < 1e-9:
+        lo, hi = lo - 0.5, hi + 0.5
+    return np.linspace(lo, hi, n)
+
+
 def plot_fig7(ds, path) -> None:
-    """Contours of η (%) over (ωd/ω0, μ), one panel per mass ratio and x0, optimum marked (Fig. 7)."""
+    """Contours of η (%) over (ωd/ω0, μ), one panel per mass ratio and x0, optimum marked (Fig. 7).
+
+    The panels share one colour scale (`common_levels`) and one colour bar; contour lines are labelled.
+    """
+    fig = fig7_figure(ds)
+    with output_file(path, replaceable=True) as staged:
+        fig.savefig(staged, dpi=110)
+
+
+def fig7_figure(ds):
+    """The `matplotlib.figure.Figure` of `plot_fig7`."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415
     from matplotlib.figure import Figure  # noqa: PLC0415
 
@@ -776,20 +799,25 @@ def plot_fig7(ds, path) -> None:
     nrow = -(-len(panels) // ncol)
     fig = Figure(figsize=(5.2 * ncol, 4.2 * nrow), constrained_layout=True)
     FigureCanvasAgg(fig)
+    # One colour scale across the panels (one colour bar): the panels compare directly.
+    levels = common_levels(100 * ds["eta"].values)
+    axes, cs = [], None
     for k, (mr, x0) in enumerate(panels):
         ax = fig.add_subplot(nrow, ncol, k + 1)
+        axes.append(ax)
         sub = ds.sel(mass_ratio=mr, x0=x0)
         eta = 100 * sub["eta"].values.T  # rows: mu, columns: freq_ratio
         fr, mu = sub.freq_ratio.values, sub.mu.values
         if len(fr) > 1 and len(mu) > 1:
-            cs = ax.contourf(fr, mu, eta, levels=20, cmap="viridis")
-            ax.contour(fr, mu, eta, levels=cs.levels[::4], colors="k", linewidths=0.4)
-            fig.colorbar(cs, ax=ax, label="η (%)")
+            cs = ax.contourf(fr, mu, eta, levels=levels, cmap="viridis", extend="both")
+            lines = ax.contour(fr, mu, eta, levels=levels[::4], colors="k", linewidths=0.4)
+            ax.clabel(lines, fontsize=7, fmt="%.0f %%")
         opt = grid_optimum(ds, float(mr), float(x0))
         ax.plot(opt["freq_ratio"], opt["mu"], "r+", ms=12, mew=2)
         ax.set_title(f"m/m0 = {mr:g}, x0 = {x0:g} m: η max {100 * opt['eta']:.2f} %", fontsize=9)
         ax.set_xlabel("ωd/ω0")
         ax.set_ylabel("μ")
+    if cs is not None:
+        fig.colorbar(cs, ax=axes, label="η (%)")
     fig.suptitle(f"Reduction ratio η (eq. 25), load: {ds.attrs['load_label']}", fontsize=10)
-    with output_file(path, replaceable=True) as staged:
-        fig.savefig(staged, dpi=110)
+    return fig

@@ -32,6 +32,8 @@ from rollersim.turbine.loads import DEFAULT_PART
 
 #: The two blade presets the studies run on (`rollersim.blade.params.PRESETS`).
 PRESETS = ("paper", "nrel5mw")
+#: Panel letters of a figure, (a) onwards across all its rows: a letter is never repeated within a figure.
+PANEL_LETTERS = "abcdefghijklmnopqrstuvwxyz"
 #: The damper position of Sections 4.1–4.3 (m from the hub centre).
 X0 = 45.0
 #: The mass ratios of Fig. 7.

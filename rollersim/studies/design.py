@@ -75,14 +75,21 @@ def _plot_fig7(ds, preset: str, ipopt: dict, local: dict, path) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415
     from matplotlib.figure import Figure  # noqa: PLC0415
 
+    from rollersim.optimize.sweep import common_levels  # noqa: PLC0415
+
     fig = Figure(figsize=(10.4, 8.4), constrained_layout=True)
     FigureCanvasAgg(fig)
     fr, mu = ds.freq_ratio.values, ds.mu.values
+    # One colour scale for all panels (one colour bar), so that the mass ratios compare at a glance.
+    levels = common_levels(100 * ds["eta"].isel(x0=0).values)
+    axes = []
     for k, mr in enumerate(ds.mass_ratio.values):
         ax = fig.add_subplot(2, 2, k + 1)
+        axes.append(ax)
         eta = 100 * ds["eta"].sel(mass_ratio=mr).isel(x0=0).values
-        cs = ax.contourf(fr, mu, eta.T, levels=20, cmap="jet")
-        fig.colorbar(cs, ax=ax, label="η (%)")
+        cs = ax.contourf(fr, mu, eta.T, levels=levels, cmap="jet", extend="both")
+        lines = ax.contour(fr, mu, eta.T, levels=levels[::4], colors="k", linewidths=0.4)
+        ax.clabel(lines, fontsize=6, fmt="%.0f %%")
         i, j = np.unravel_index(np.nanargmax(eta), eta.shape)
         ax.plot(fr[i], mu[j], "k+", ms=14, mew=2, label=f"grid {eta[i, j]:.2f} %")
         opt = ipopt[float(mr)]
@@ -95,7 +102,9 @@ def _plot_fig7(ds, preset: str, ipopt: dict, local: dict, path) -> None:
         ax.set_title(f"({'abcd'[k]}) m = {mr:g} m0", fontsize=10)
         ax.set_xlabel("ωd/ω0")
         ax.set_ylabel("μ")
-        ax.legend(fontsize=7, loc="upper left")
+        # A grey legend: the white markers (IPOPT, paper) would vanish on a white one.
+        ax.legend(fontsize=7, loc="upper left", facecolor="0.6", framealpha=0.9)
+    fig.colorbar(cs, ax=axes, label="η (%)")
     fig.suptitle(f"Fig. 7: reduction ratio η, V0 = 15 m/s, I = 0.1, x0 = 45 m, preset {preset}", fontsize=11)
     fig.savefig(path, dpi=100)
 

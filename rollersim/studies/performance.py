@@ -9,7 +9,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from rollersim.studies.common import MASS_RATIO, NREL5MW_NOTE, X0, Comparison, Context, StudyResult, over_seeds, percent
+from rollersim.studies.common import (
+    MASS_RATIO,
+    NREL5MW_NOTE,
+    PANEL_LETTERS,
+    X0,
+    Comparison,
+    Context,
+    StudyResult,
+    over_seeds,
+    percent,
+)
 
 #: Section 4.2 (Zhang et al. 2014), Fig. 11: maximum and std of q without/with the damper (m), max |θ| (rad),
 #: the edgewise peak (rad/s).
@@ -64,23 +74,24 @@ def _plot(cases: dict, dt: float, path) -> None:
     for row, (preset, c) in enumerate(cases.items()):
         un, co = c["uncontrolled"], c["controlled"]
         axes = [fig.add_subplot(2 * len(cases), 2, 4 * row + k + 1) for k in range(4)]
-        axes[0].plot(un.t, un.q, lw=0.5, label="without damper")
-        axes[0].plot(co.t, co.q, lw=0.5, label="with damper")
+        # Time from the record's start, as in every figure; the controlled trace half transparent over the other.
+        axes[0].plot(un.t - un.t[0], un.q, lw=0.5, label="without damper")
+        axes[0].plot(co.t - co.t[0], co.q, lw=0.5, alpha=0.75, label="with damper")
         axes[0].set_ylabel("q (m)")
         for series, label in ((un.q, "without damper"), (co.q, "with damper")):
             omega, amp = fourier_amplitude(series, dt)
-            axes[1].plot(omega, amp, lw=0.7, label=label)
+            axes[1].plot(omega, amp, lw=0.7, alpha=0.85, label=label)
         axes[1].set_xlim(0, 12)
         axes[1].set_ylabel("|Q(ω)| (m)")
-        axes[2].plot(co.t, co.theta, lw=0.5, color="C2")
+        axes[2].plot(co.t - co.t[0], co.theta, lw=0.5, color="C2")
         axes[2].set_ylabel("θ (rad)")
         omega, amp = fourier_amplitude(co.theta, dt)
         axes[3].plot(omega, amp, lw=0.7, color="C2")
         axes[3].set_xlim(0, 12)
         axes[3].set_ylabel("|Θ(ω)| (rad)")
         for k, ax in enumerate(axes):
-            ax.set_xlabel("t (s)" if k % 2 == 0 else "ω (rad/s)")
-            ax.set_title(f"({'abcd'[k]}) preset {preset}", fontsize=9)
+            ax.set_xlabel("t from the record's start (s)" if k % 2 == 0 else "ω (rad/s)")
+            ax.set_title(f"({PANEL_LETTERS[4 * row + k]}) preset {preset}", fontsize=9)  # one letter per panel
             ax.grid(alpha=0.3)
         axes[0].legend(fontsize=7)
     fig.suptitle("Fig. 11: V0 = 15 m/s, I = 0.1, m = 0.02 m0, x0 = 45 m, optimal ωd and μ", fontsize=11)

@@ -24,7 +24,17 @@ import numpy as np
 
 from rollersim.core.validation import InputError, check_range
 from rollersim.kernel.rk4 import DivergedError
-from rollersim.studies.common import LOAD_PART_WHY, SEED, V0, Comparison, Context, I, StudyResult, percent
+from rollersim.studies.common import (
+    LOAD_PART_WHY,
+    PANEL_LETTERS,
+    SEED,
+    V0,
+    Comparison,
+    Context,
+    I,
+    StudyResult,
+    percent,
+)
 
 #: Section 4.2 (Figs. 12–13): reduction of the maximum and of the standard deviation of q (%) by V0 (m/s).
 PAPER_REDUCTION = {25.0: {"max": 30.72, "std": 26.38}, 11.4: {"max": 21.98, "std": 26.52}}
@@ -336,17 +346,20 @@ def plot_wind(runs, v0: float, path) -> None:
     FigureCanvasAgg(fig)
     for k, (preset, (controlled, uncontrolled)) in enumerate(runs.items()):
         ax_t, ax_f = fig.add_subplot(len(runs), 2, 2 * k + 1), fig.add_subplot(len(runs), 2, 2 * k + 2)
-        for res, colour, label in ((uncontrolled, "0.55", "without damper"), (controlled, "C0", "with damper")):
-            ax_t.plot(res.t - res.t[0], res.q, color=colour, lw=0.5, label=label)
+        for res, colour, label, alpha in (
+            (uncontrolled, "0.55", "without damper", 1.0),
+            (controlled, "C0", "with damper", 0.75),  # half transparent: the uncontrolled trace shows through
+        ):
+            ax_t.plot(res.t - res.t[0], res.q, color=colour, lw=0.5, label=label, alpha=alpha)
             omega, amp = fourier_amplitude(res.q, res.dt)
             keep = omega <= 12.0
-            ax_f.plot(omega[keep], amp[keep], color=colour, lw=0.7, label=label)
+            ax_f.plot(omega[keep], amp[keep], color=colour, lw=0.7, label=label, alpha=alpha)
         ax_t.set_xlabel("t from the record's start (s)")
         ax_t.set_ylabel("q (m)")
-        ax_t.set_title(f"(a) preset {preset}: edgewise tip displacement", fontsize=9)
+        ax_t.set_title(f"({PANEL_LETTERS[2 * k]}) preset {preset}: edgewise tip displacement", fontsize=9)
         ax_f.set_xlabel("ω (rad/s)")
         ax_f.set_ylabel("Fourier amplitude of q (m)")
-        ax_f.set_title(f"(b) preset {preset}: Fourier amplitude", fontsize=9)
+        ax_f.set_title(f"({PANEL_LETTERS[2 * k + 1]}) preset {preset}: Fourier amplitude", fontsize=9)
         for ax in (ax_t, ax_f):
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
@@ -607,7 +620,7 @@ def plot_fig14(runs, summary, path) -> None:
         s = summary[preset]
         ax_q, ax_th = fig.add_subplot(len(runs), 2, 2 * k + 1), fig.add_subplot(len(runs), 2, 2 * k + 2)
         ax_q.plot(t, uncontrolled.q, color="0.55", lw=0.5, label="without damper")
-        ax_q.plot(t, controlled.q, color="C0", lw=0.5, label="with damper")
+        ax_q.plot(t, controlled.q, color="C0", lw=0.5, alpha=0.75, label="with damper")
         for j, (start, end) in enumerate(s["worse"]):
             label = f"damper worse than none ({WINDOW:g}-s σ)" if j == 0 else None
             ax_q.axvspan(start, end, color="C3", alpha=0.15, lw=0, label=label)
@@ -620,8 +633,11 @@ def plot_fig14(runs, summary, path) -> None:
                 ax_th.plot([r.t for r in pick], [2 * math.pi * r.turns for r in pick], marker, color="C3", label=label)
         ax_q.set_ylabel("q (m)")
         ax_th.set_ylabel("θ (rad), clockwise")
-        ax_q.set_title(f"(a) preset {preset}: edgewise tip displacement", fontsize=9)
-        ax_th.set_title(f"(b) preset {preset}: roller angle, {len(s['rotations'])} full rotations", fontsize=9)
+        ax_q.set_title(f"({PANEL_LETTERS[2 * k]}) preset {preset}: edgewise tip displacement", fontsize=9)
+        ax_th.set_title(
+            f"({PANEL_LETTERS[2 * k + 1]}) preset {preset}: roller angle, {len(s['rotations'])} full rotations",
+            fontsize=9,
+        )
         for ax in (ax_q, ax_th):
             ax.set_xlabel("t from the record's start (s)")
             ax.grid(alpha=0.3)

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import xarray as xr
 
 from rollersim.blade import params
 from rollersim.blade.analysis import reduction_ratio
@@ -248,3 +249,24 @@ def test_cli_sweep_writes_and_resumes(tmp_path, capsys):
     ds = xr.open_dataset(out / "sweep.nc", engine="scipy")
     assert ds["eta"].shape == (1, 1, 3, 3)
     assert ds.attrs["load_synthetic"] == 1
+
+
+def test_fig7_panels_share_one_colour_scale_with_labelled_contours():
+    fr, mu = np.linspace(0.85, 1.05, 9), np.linspace(0.0, 0.08, 7)
+    # Two mass ratios whose η ranges differ (10-20 % and 30-40 %): one scale must span 10-40 %.
+    bump = np.exp(-(((fr[:, None] - 0.95) / 0.05) ** 2) - ((mu[None, :] - 0.03) / 0.02) ** 2)
+    eta = np.stack([0.10 + 0.10 * bump, 0.30 + 0.10 * bump])[:, None]  # (mass_ratio, x0, freq_ratio, mu)
+    dims = ("mass_ratio", "x0", "freq_ratio", "mu")
+    ds = xr.Dataset(
+        {"eta": (dims, eta), "theta_max": (dims, np.zeros_like(eta))},
+        coords={"mass_ratio": [0.01, 0.03], "x0": [45.0], "freq_ratio": fr, "mu": mu},
+        attrs={"load_label": "a test field"},
+    )
+    fig = sw.fig7_figure(ds)
+    panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+    assert len(fig.axes) - len(panels) == 1  # one colour bar for both panels
+    filled = [next(c for c in ax.collections if hasattr(c, "levels") and c.filled) for ax in panels]
+    np.testing.assert_array_equal(filled[0].levels, filled[1].levels)
+    assert filled[0].levels[0] == pytest.approx(100 * eta.min())
+    assert filled[0].levels[-1] == pytest.approx(100 * eta.max())
+    assert all(ax.texts for ax in panels)  # contour labels
