@@ -366,12 +366,15 @@ def _plot_curve(path: Path, rows: list[dict]) -> None:
         ("RotSpeed", "rotor speed (rpm)"),
         ("BldPitch1", "pitch (deg)"),
         ("GenPwr", "electrical power (kW)"),
-        ("RotThrust", "shaft thrust (kN)"),
+        # Like for like: the aerodynamic thrust against OpenFAST's RtAeroFxh. The shaft force RotThrust also
+        # carries about 94 kN of rotor weight along the tilted shaft; the table compares it with the report's.
+        ("RtAeroFxh", "aerodynamic thrust RtAeroFxh (kN)"),
         ("OoPDefl1", "blade 1 out-of-plane tip (m)"),
         ("TTDspFA", "tower-top fore-aft (m)"),
     ]
+    scale = {"RtAeroFxh": 1e-3}  # N to kN, the reference's unit
     for ax, (name, label) in zip(axes.flat, panels, strict=True):
-        ax.plot(V, [r[name] for r in rows], "o-", ms=3, label="coupled time simulation")
+        ax.plot(V, [scale.get(name, 1.0) * r[name] for r in rows], "o-", ms=3, label="coupled time simulation")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     ref = reference_curve()
@@ -383,9 +386,11 @@ def _plot_curve(path: Path, rows: list[dict]) -> None:
         (axes[0, 1], "of20_pitch_deg", "OpenFAST, welib 2020"),
         (axes[1, 0], "report_power_kW", "Jonkman et al. 2009 (NREL/turbine-models)"),
         (axes[1, 0], "of23_power_kW", "OpenFAST, welib 2023"),
-        (axes[1, 1], "report_thrust_kN", "Jonkman et al. 2009 (NREL/turbine-models)"),
+        (axes[1, 1], "of23_aero_thrust_kN", "OpenFAST, welib 2023"),
+        (axes[1, 1], "of20_aero_thrust_kN", "OpenFAST, welib 2020"),
     ):
-        ax.plot(ref_V, [ref[v][col] for v in ref_V], "s" if "23" in col else "x", ms=4, label=label)
+        values = [ref[v].get(col, math.nan) for v in ref_V]
+        ax.plot(ref_V, values, "s" if "23" in col else "x", ms=4, label=label)
     for ax in axes.flat[:4]:
         ax.legend(fontsize=7)
     for ax in axes[-1]:
