@@ -142,7 +142,9 @@ def run(
     presets : tuple of str
         Blade presets.
     only : tuple of str, optional
-        Study keys to run (`STUDIES`); default all.
+        Study keys to run (`STUDIES`); default all. The other studies of an earlier report set in `out` of the
+        same size, presets and load part are kept, with their figures (`previous_studies`): ``--only`` updates
+        its studies inside the set instead of replacing it.
     progress : bool
         Stage lines and progress bars on stderr.
     size : Size, optional
@@ -162,6 +164,8 @@ def run(
     if unknown or not keys:
         raise InputError(f"studies {unknown or keys!r}; allowed: {', '.join(k for k, _ in STUDIES)}")
     size = size or (QUICK if quick else FULL)
+    # `only` updates its studies inside an earlier report set of the same size, presets and load; the others stay.
+    kept = {} if only is None else {k: v for k, v in previous_studies(out, size, presets).items() if k not in keys}
     t_start = time.perf_counter()
     with OutputSet(out, command="paper", expected_bytes=_EXPECTED_BYTES) as outset:
         ctx = Context(outset.folder, size, presets=presets, store_root=store_root, progress=progress)
@@ -174,7 +178,14 @@ def run(
             ctx.say(f"study {key}: {result.seconds:.1f} s")
             results.append(result)
         wall = time.perf_counter() - t_start
-        outset.path("report.md").write_text(report(results, ctx, wall), encoding="utf-8")
+        for _, figures in kept.values():  # the earlier set's studies, carried with their figures
+            for name, data in figures.items():
+                outset.path(name).write_bytes(data)
+        order = [k for k, _ in STUDIES]
+        merged = sorted([*results, *(r for r, _ in kept.values())], key=lambda r: order.index(r.key))
+        if kept:
+            ctx.say(f"kept {', '.join(sorted(kept, key=order.index))} from the earlier report in {out}")
+        outset.path("report.md").write_text(report(merged, ctx, wall), encoding="utf-8")
         record = {
             "size": size.__dict__,
             "presets": list(presets),
@@ -187,8 +198,9 @@ def run(
                     "seconds": r.seconds,
                     "figures": r.figures,
                     "comparisons": [c.as_dict() for c in r.comparisons],
+                    "text": r.text,
                 }
-                for r in results
+                for r in merged
             ],
         }
         outset.path("results.json").write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
@@ -196,3 +208,27 @@ def run(
             for name in r.figures:
                 outset.path(name)
     return results
+
+
+def previous_studies(out: str | Path, size: Size, presets: tuple[str, ...]) -> dict[str, tuple[StudyResult, dict]]:
+    """The studies of an earlier report set in `out`, with their figures' bytes, if it matches this run.
+
+    A set matches when its ``results.json`` has the same size, presets and load part and each study's record
+    and figures are there (sets written before the study texts were recorded do not match). Anything else gives
+    no studies: the run then writes a set of its own studies only, as a full run does.
+    """
+    folder = Path(out)
+    try:
+        record = json.loads((folder / "results.json").read_text(encoding="utf-8"))
+        this = (json.loads(json.dumps(size.__dict__)), list(presets), LOAD_PART)  # as JSON holds it: lists
+        if (record["size"], record["presets"], record["load_part"]) != this:
+            return {}
+        kept = {}
+        for study in record["studies"]:
+            comparisons = [Comparison(**c) for c in study["comparisons"]]
+            result = StudyResult(study["key"], study["title"], comparisons, list(study["figures"]), study["text"])
+            result.seconds = float(study["seconds"])
+            kept[study["key"]] = (result, {name: (folder / name).read_bytes() for name in result.figures})
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
+    return kept

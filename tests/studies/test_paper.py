@@ -10,7 +10,7 @@ import pytest
 from rollersim.cli.app import main
 from rollersim.core.validation import InputError
 from rollersim.studies import paper
-from rollersim.studies.common import Comparison, Size
+from rollersim.studies.common import Comparison, Size, StudyResult
 
 TINY = Size("test", t=60.0, grid=5, position_grid=5, n_x0=3, seeds=(1,))
 
@@ -80,3 +80,37 @@ def test_the_paper_command_runs_every_study(tmp_path, capsys):
         for name in study["figures"]:
             assert (out / name).stat().st_size > 10_000
     assert "report:" in capsys.readouterr().out
+
+
+def test_only_updates_its_studies_inside_an_earlier_report_set(tmp_path, monkeypatch):
+    # Two stand-in studies (no computation): each writes a figure and one number, `value` of the run.
+    value = {"v": 1.0}
+
+    def study(key):
+        def run(ctx):
+            ctx.figure(f"{key}.png").write_bytes(f"{key} {value['v']}".encode())
+            return StudyResult(key, f"study {key}", [Comparison("x", "-", 2.0, {"paper": value["v"]})], [f"{key}.png"])
+
+        return run
+
+    monkeypatch.setattr(paper, "study_function", study)
+    out, kw = tmp_path / "out", {"presets": ("paper",), "size": TINY, "store_root": tmp_path / "store"}
+    paper.run(out, only=("fig11", "table2"), **kw)
+    value["v"] = 5.0
+    again = paper.run(out, only=("fig11",), **kw)
+    assert [r.key for r in again] == ["fig11"]
+    record = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    by_key = {s["key"]: s for s in record["studies"]}
+    assert list(by_key) == [k for k, _ in paper.STUDIES if k in by_key] == ["fig11", "table2"]  # the paper's order
+    assert by_key["fig11"]["comparisons"][0]["ours"] == {"paper": 5.0}  # rerun
+    assert by_key["table2"]["comparisons"][0]["ours"] == {"paper": 1.0}  # kept, with its figure
+    assert (out / "table2.png").read_bytes() == b"table2 1.0"
+    assert (out / "fig11.png").read_bytes() == b"fig11 5.0"
+    text = (out / "report.md").read_text(encoding="utf-8")
+    assert "## study fig11" in text
+    assert "## study table2" in text
+    # Another size is another report: the set then holds the new run's studies only.
+    other = Size("other", t=60.0, grid=5, position_grid=5, n_x0=3, seeds=(1,))
+    paper.run(out, only=("fig11",), presets=("paper",), size=other, store_root=kw["store_root"])
+    assert [s["key"] for s in json.loads((out / "results.json").read_text(encoding="utf-8"))["studies"]] == ["fig11"]
+    assert not (out / "table2.png").exists()
