@@ -43,7 +43,7 @@ def test_layout_section_lists_every_folder():
     section = text[text.index("## Layout and data flow") : text.index("### Old module paths")]
     listed = set(re.findall(r"^\| `([^`]+/)` \|", section, flags=re.M))
     # Every folder of the project that holds tracked files, one level into the runtime package; tests/ is one row.
-    folders = {"derive/", "generated/", "rollersim/", "tests/", "tools/", ".ci/"}
+    folders = {"derive/", "generated/", "rollersim/", "tests/", "tools/", ".ci/", "docs/"}
     folders |= {
         f"rollersim/{p.name}/" for p in (ROOT / "rollersim").iterdir() if p.is_dir() and p.name != "__pycache__"
     }
@@ -125,6 +125,7 @@ def _cli_commands() -> list[list[str]]:
 #: studies, benchmarks) are parsed by the real parser below, so that no option they show can be stale.
 CHEAP = (
     "simulate --preset paper --mass-ratio 0.02 --freq-ratio 0.952 --mu 0.031 --x0 45 --load synthetic",
+    "simulate --load synthetic --write-params --out design/",
     "derive --check",
     "export-c --model blade_roller --out blade_roller_c --float",
     "export-c --check blade_roller_c",
@@ -142,6 +143,7 @@ def test_readme_cheap_commands_run_as_written(tmp_path, monkeypatch, capsys):
         assert main(argv) == 0, f"rollersim {command}: {capsys.readouterr().err}"
         monkeypatch.chdir(tmp_path)
     assert (tmp_path / "rollersim-out" / "controlled.nc").is_file()
+    assert (tmp_path / "design" / "PARAMS.csv").is_file()
 
 
 def test_readme_commands_parse():
