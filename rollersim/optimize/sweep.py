@@ -767,7 +767,7 @@ def grid_optimum(ds, mass_ratio: float, x0: float | None = None) -> dict[str, fl
 
 
 def common_levels(eta_percent, n: int = 21) -> np.ndarray:
-    """`n` contour levels (%) spanning every finite η of a sweep: one colour scale for all its panels.
+    """About `n` round contour levels (%) spanning every finite η of a sweep: one scale for all its panels.
 
     A sweep whose η is constant (or has no finite value) gets levels around that value, so that contouring works.
     """
@@ -776,7 +776,9 @@ def common_levels(eta_percent, n: int = 21) -> np.ndarray:
     lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
     if hi - lo < 1e-9:
         lo, hi = lo - 0.5, hi + 0.5
-    return np.linspace(lo, hi, n)
+    from matplotlib.ticker import MaxNLocator  # noqa: PLC0415  (round levels: the colour bar reads 10, 12, 14 %)
+
+    return MaxNLocator(n - 1).tick_values(lo, hi)
 
 
 def plot_fig7(ds, path) -> None:

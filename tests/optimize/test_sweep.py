@@ -267,6 +267,8 @@ def test_fig7_panels_share_one_colour_scale_with_labelled_contours():
     assert len(fig.axes) - len(panels) == 1  # one colour bar for both panels
     filled = [next(c for c in ax.collections if hasattr(c, "levels") and c.filled) for ax in panels]
     np.testing.assert_array_equal(filled[0].levels, filled[1].levels)
-    assert filled[0].levels[0] == pytest.approx(100 * eta.min())
-    assert filled[0].levels[-1] == pytest.approx(100 * eta.max())
+    levels = filled[0].levels  # round levels that span both panels' η, 10-40 %, within one level spacing
+    step = levels[1] - levels[0]
+    assert 100 * eta.min() - step < levels[0] <= 100 * eta.min()
+    assert 100 * eta.max() <= levels[-1] < 100 * eta.max() + step
     assert all(ax.texts for ax in panels)  # contour labels
