@@ -242,3 +242,22 @@ def test_cli_run_never_imports_sympy(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "NO-SYMPY" in proc.stdout
     assert (tmp_path / "o" / "controlled.nc").is_file()
+
+
+def test_flywheel_layout_takes_its_geometry_and_refuses_it_elsewhere(tmp_path, capsys):
+    out = tmp_path / "fly"
+    argv = ["--layout", "flywheel", "--r", "0.1", "--alpha", "0.25", "--R0", "0.3", "--load", "synthetic"]
+    _run(capsys, *argv, "--t-end", "5", "--out", str(out))
+    a = _open(out / "controlled.nc").attrs
+    blade = params.paper()
+    damper = params.RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031, layout="flywheel", r=0.1, alpha=0.25, R0=0.3)
+    assert a["design_layout"] == "flywheel"
+    assert float(a["design_me"]) == pytest.approx(damper.me, rel=1e-12)  # eq. (8) with the flywheel's J (Fig. 4)
+    for bad, message in (
+        (["--alpha", "0.2"], "--alpha applies only to --layout flywheel"),
+        (["--layout", "flywheel", "--r", "0.1"], "--layout flywheel needs --r"),
+        ([*argv[:5], "0.7", *argv[6:8]], r"--alpha = 0.7 is outside the allowed range \[0, 0.5\]"),
+    ):
+        assert main(["simulate", *bad, "--load", "synthetic", "--t-end", "5", "--out", str(tmp_path / "x")]) == 2
+        assert re.search(message, capsys.readouterr().err), bad
+    assert not (tmp_path / "x").exists()
