@@ -90,16 +90,36 @@ def register(subparsers) -> None:
         description="Maximise eta (eq. 25) over omega_d/omega0 and mu (optionally x0 and m/m0).",
     )
     _add_common(o)
+    o.add_argument(
+        "--model",
+        choices=("2dof", "turbine16"),
+        default="2dof",
+        help="2dof: the 2-DOF blade on a load (default); turbine16: directly on the coupled turbine (grid + search)",
+    )
     o.add_argument("--V0", type=float, default=None, help="turbine loads' mean wind speed (m/s; selects them)")
     o.add_argument("--I", type=float, default=None, help="turbine loads' turbulence intensity (-; selects them)")
     o.add_argument("--mass-ratio", type=float, default=0.02, help="m/m0 (-)")
     o.add_argument("--x0", type=float, default=45.0, help="damper position (m)")
-    o.add_argument("--method", choices=("ipopt", "grid"), default="ipopt")
-    o.add_argument("--free", default="freq_ratio,mu", help="IPOPT's free variables among freq_ratio,mu,x0,mass_ratio")
-    o.add_argument("--theta-max", type=float, default=None, help="constraint max|theta| <= THETA_MAX (rad)")
-    o.add_argument("--starts", type=int, default=3, help="IPOPT starts (local maxima of a coarse scan)")
-    o.add_argument("--freq-ratio", default="0.85:1.05:41", help="grid method: omega_d/omega0 axis")
-    o.add_argument("--mu", default="0:0.08:41", help="grid method: mu axis")
+    o.add_argument("--method", choices=("ipopt", "grid"), default=None, help="2dof: ipopt (default) or grid")
+    o.add_argument("--free", default=None, help="IPOPT's free variables among freq_ratio,mu,x0,mass_ratio")
+    o.add_argument(
+        "--theta-max",
+        type=float,
+        default=None,
+        help="2dof: constraint max|theta| <= THETA_MAX (rad); turbine16: the track's half arc, beyond it a design "
+        "is flagged (default: the arc that fits in the chord)",
+    )
+    o.add_argument("--starts", type=int, default=None, help="IPOPT starts (local maxima of a coarse scan; default 3)")
+    o.add_argument(
+        "--freq-ratio", default=None, help="grid axis of omega_d/omega0 (default 0.85:1.05:41; turbine16 9 points)"
+    )
+    o.add_argument("--mu", default=None, help="grid axis of mu (default 0:0.08:41, turbine16 0:0.08:9)")
+    o.add_argument("--objective", default=None, help="turbine16: edge_std (default), total_std, max, del")
+    o.add_argument("--turbulence", default=None, help="turbine16: the field, iec (default) or paper")
+    o.add_argument("--start", default=None, metavar="FR,MU", help="turbine16: search start (default: 2-DOF optimum)")
+    o.add_argument("--store", default=None, help="turbine16: folder of the resumable result stores")
+    o.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="turbine16: run on a Dask cluster")
+    o.add_argument("--workers", type=int, default=None, help="turbine16: local threads (default: CPU count)")
     o.add_argument("--json", action="store_true", help="print one JSON object")
     o.set_defaults(run=run_optimize)
 
@@ -172,6 +192,16 @@ def run_optimize(args: argparse.Namespace) -> int:
     from rollersim.optimize.ipopt import SCAN_POINTS  # noqa: PLC0415
     from rollersim.optimize.problem import DESIGN  # noqa: PLC0415
 
+    if args.model == "turbine16":
+        return run_optimize_coupled(args)
+    given = [o for o, v in _COUPLED_ONLY.items() if getattr(args, v) is not None]
+    if given:
+        raise InputError(f"{given[0]} applies only to --model turbine16")
+    args.method = args.method or "ipopt"
+    args.free = "freq_ratio,mu" if args.free is None else args.free
+    args.starts = 3 if args.starts is None else args.starts
+    args.freq_ratio = args.freq_ratio or "0.85:1.05:41"
+    args.mu = args.mu or "0:0.08:41"
     free = tuple(v.strip() for v in args.free.split(",") if v.strip())
     # --V0 or --I select the turbine loads (`rollersim.turbine.loads`); otherwise --load, default synthetic.
     turbine = args.load == "turbine" or (args.load == "synthetic" and (args.V0 is not None or args.I is not None))
@@ -237,4 +267,103 @@ def run_optimize(args: argparse.Namespace) -> int:
         eta = "n/a" if st.eta is None else f"{100 * st.eta:.2f} %"
         print(f"  start ({where}), {st.path}: {st.status}, {st.iterations} iterations, eta {eta}")
     print(f"  {opt.evaluations} simulations in {opt.wall_s:.1f} s")
+    return 0
+
+
+#: Options of ``optimize --model turbine16`` only, by their dest.
+_COUPLED_ONLY = {
+    "--objective": "objective",
+    "--turbulence": "turbulence",
+    "--start": "start",
+    "--store": "store",
+    "--scheduler": "scheduler",
+    "--workers": "workers",
+}
+#: Options of the 2-DOF optimiser that ``--model turbine16`` refuses (their dest), and their defaults.
+_TWO_DOF_ONLY = {"--method": "method", "--free": "free", "--starts": "starts"}
+
+
+def _parse_start(text: str) -> tuple[float, float]:
+    from rollersim.core.validation import InputError  # noqa: PLC0415
+
+    parts = text.split(",")
+    try:
+        fr, mu = (float(v) for v in parts)
+    except ValueError:
+        raise InputError(f"--start = {text!r}; expected FREQ_RATIO,MU, e.g. 0.95,0.03") from None
+    return fr, mu
+
+
+def run_optimize_coupled(args: argparse.Namespace) -> int:
+    """``rollersim optimize --model turbine16``: grid and local search on the coupled turbine; print both optima."""
+    from rollersim.core.validation import InputError, check_int, check_range  # noqa: PLC0415
+    from rollersim.optimize import coupled as cp  # noqa: PLC0415
+    from rollersim.optimize import sweep as sw  # noqa: PLC0415
+    from rollersim.optimize.api import parse_axis  # noqa: PLC0415
+
+    # Every option first, named as typed: the grid runs for minutes.
+    given = [o for o, v in _TWO_DOF_ONLY.items() if getattr(args, v) is not None]
+    if args.load != "synthetic":
+        given.append("--load")
+    if args.preset != "paper" or args.x0_origin != "hub":
+        given.append("--preset" if args.preset != "paper" else "--x0-origin")
+    if given:
+        raise InputError(
+            f"{given[0]} does not apply to --model turbine16 (the turbine's own blade, the nrel5mw preset, x0 from "
+            "the hub centre, a grid and a compass search)"
+        )
+    objective = args.objective or cp.DEFAULT_OBJECTIVE
+    if objective not in cp.OBJECTIVES:
+        raise InputError(f"--objective = {objective!r}; allowed: {', '.join(cp.OBJECTIVES)}")
+    if args.workers is not None:
+        if args.scheduler:
+            raise InputError("--workers applies only to the local thread pool, not to --scheduler (Dask)")
+        check_int("--workers", args.workers, 1)
+    if args.scheduler is not None:
+        sw.check_scheduler(args.scheduler, "--scheduler", in_process=False)
+    fr = parse_axis("--freq-ratio", args.freq_ratio or "0.85:1.05:9")
+    mu = parse_axis("--mu", args.mu or "0:0.08:9")
+    for v in fr:
+        check_range("--freq-ratio", v, *cp.BOUNDS["freq_ratio"])
+    for v in mu:
+        check_range("--mu", v, *cp.BOUNDS["mu"])
+    start = None
+    if args.start is not None:
+        start = _parse_start(args.start)
+        check_range("--start freq_ratio", start[0], *cp.BOUNDS["freq_ratio"])
+        check_range("--start mu", start[1], *cp.BOUNDS["mu"])
+    if args.theta_max is not None:
+        check_range("--theta-max", args.theta_max, 0, 3.141592653589793, lo_open=True, unit="rad")
+    check_range("--mass-ratio", args.mass_ratio, 0, 1, lo_open=True)
+    _check_load_numbers(args, turbine=True)
+    turbulence = args.turbulence or "iec"
+    if turbulence not in ("iec", "paper"):
+        raise InputError(f"--turbulence = {turbulence!r}; allowed: iec, paper")
+    problem = cp.CoupledProblem(
+        V0=15.0 if args.V0 is None else args.V0,
+        I=0.1 if args.I is None else args.I,
+        seed=1 if args.seed is None else args.seed,
+        t=args.t_end,
+        dt=args.dt,
+        turbulence=turbulence,
+        mass_ratio=args.mass_ratio,
+        x0=args.x0,
+        theta_max=args.theta_max,
+    )
+    opt = cp.optimize_coupled(
+        problem,
+        objective=objective,
+        freq_ratio=fr,
+        mu=mu,
+        start=start,
+        store=args.store,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        progress=not args.json,
+    )
+    if args.json:
+        print(json.dumps(opt.as_json(), allow_nan=False))
+        return 0
+    for line in opt.lines():
+        print(line)
     return 0

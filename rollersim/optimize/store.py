@@ -75,9 +75,13 @@ class Store:
         JSON-serialisable description of the sweep; must equal that of an existing store.
     n_tasks : int
         Number of tasks of the sweep.
+    fields : tuple of str
+        The per-case result arrays of a task file (default `FIELDS`, the 2-DOF sweep's; the coupled turbine's
+        are `rollersim.optimize.coupled.FIELDS`).
     """
 
-    def __init__(self, path: str | os.PathLike, identity: dict, n_tasks: int):
+    def __init__(self, path: str | os.PathLike, identity: dict, n_tasks: int, fields: tuple[str, ...] = FIELDS):
+        self.fields = tuple(fields)
         self.path = Path(path)
         self.identity = json.loads(json.dumps(identity, sort_keys=True))  # canonical: as it reads back
         self.n_tasks = int(n_tasks)
@@ -170,7 +174,7 @@ class Store:
 
     def write(self, i: int, results: dict[str, np.ndarray], key: str) -> None:
         """Store task `i`'s results atomically, with `key` (what they were computed for) and their checksum."""
-        arrays = {k: np.asarray(results[k]) for k in FIELDS}
+        arrays = {k: np.asarray(results[k]) for k in self.fields}
         with output_file(self.task_path(i), replaceable=True) as staged, open(staged, "wb") as f:
             np.savez(f, **arrays, key=np.str_(key), sha256=np.str_(_checksum(key, arrays)))
 
@@ -180,7 +184,7 @@ class Store:
         Returns
         -------
         results : dict of numpy.ndarray or None
-            The `FIELDS` arrays.
+            The arrays of `fields`.
         why : str or None
             Why the file cannot be used: missing, unreadable, damaged, or computed for something else.
         """
@@ -193,7 +197,7 @@ class Store:
                 if "key" not in names or "sha256" not in names:
                     return None, "has no key nor checksum (an older rollersim wrote it)"
                 stored_key, digest = str(data["key"]), str(data["sha256"])
-                arrays = {k: data[k] for k in FIELDS}
+                arrays = {k: data[k] for k in self.fields}
         except _UNREADABLE:
             return None, "is unreadable (truncated, or not a task file)"
         if _checksum(stored_key, arrays) != digest:
@@ -206,8 +210,8 @@ class Store:
 def _checksum(key: str, arrays: dict[str, np.ndarray]) -> str:
     """sha256 of a task file's contents: its key and each field's name, type, shape and bytes."""
     h = hashlib.sha256(key.encode())
-    for k in FIELDS:
-        a = np.ascontiguousarray(arrays[k])
+    for k, value in arrays.items():
+        a = np.ascontiguousarray(value)
         h.update(f"\0{k}\0{a.dtype.str}\0{a.shape}\0".encode())
         h.update(a.tobytes())
     return h.hexdigest()

@@ -533,12 +533,17 @@ def sweep(
     return SweepResult(ds, len(tasks), len(done), computed, time.perf_counter() - t_start)
 
 
-def _local_results(jobs, F, args, *, scheduler=None, workers=None):
-    """Run jobs on a thread pool; yield (task, results) as they finish."""
-    n = workers or os.cpu_count() or 1
+def _sweep_task(F: np.ndarray, args: tuple, P: np.ndarray) -> dict:
+    """`run_task` with the sweep's (model, variant, t0, dt) in `args`: the default job of the runners."""
     name, variant, t0, dt = args
+    return run_task(name, variant, F, t0, dt, P)
+
+
+def _local_results(jobs, F, args, *, scheduler=None, workers=None, task=_sweep_task):
+    """Run jobs on a thread pool; yield (task, results) as they finish; each job is ``task(F, args, P)``."""
+    n = workers or os.cpu_count() or 1
     with concurrent.futures.ThreadPoolExecutor(max_workers=n) as pool:
-        futs = {pool.submit(run_task, name, variant, F, t0, dt, P): i for i, P in jobs}
+        futs = {pool.submit(task, F, args, P): i for i, P in jobs}
         pending = set(futs)
         try:
             while pending:
@@ -610,8 +615,8 @@ def _connect(scheduler: str):
         ) from None
 
 
-def _dask_results(jobs, F, args, *, scheduler=None, workers=None):
-    """Run jobs on a Dask cluster; yield (task, results) as they finish.
+def _dask_results(jobs, F, args, *, scheduler=None, workers=None, task=_sweep_task):
+    """Run jobs on a Dask cluster; yield (task, results) as they finish; each job is ``task(F, args, P)``.
 
     Every wait is bounded and done in slices in rollersim's code (`rollersim.core.interrupt`): the connection,
     a first worker (`WORKER_TIMEOUT_S`), the load's upload, each result, the close.
@@ -621,7 +626,7 @@ def _dask_results(jobs, F, args, *, scheduler=None, workers=None):
     except ImportError:
         raise UserError("--scheduler needs Dask distributed: pip install 'rollersim[dask]'") from None
     with _quiet_dask():
-        yield from _dask_tasks(jobs, F, args, scheduler)
+        yield from _dask_tasks(jobs, F, args, scheduler, task)
 
 
 @contextlib.contextmanager
@@ -641,9 +646,8 @@ def _quiet_dask():
             lg.setLevel(level)
 
 
-def _dask_tasks(jobs, F, args, scheduler):
+def _dask_tasks(jobs, F, args, scheduler, task):
     client = _connect(scheduler)
-    name, variant, t0, dt = args
     futs = {}
     try:
         if not jobs:
@@ -658,7 +662,7 @@ def _dask_tasks(jobs, F, args, scheduler):
             F_remote = interrupt.call(
                 lambda: client.scatter(F, broadcast=True, timeout=RESULT_TIMEOUT_S), timeout=RESULT_TIMEOUT_S + 1.0
             )
-            futs = {client.submit(run_task, name, variant, F_remote, t0, dt, P, pure=False): i for i, P in jobs}
+            futs = {client.submit(task, F_remote, args, P, pure=False): i for i, P in jobs}
             pending = dict(futs)
             while pending:
                 done = [fut for fut in pending if fut.done()]

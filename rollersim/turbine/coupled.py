@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -314,3 +314,27 @@ def build(
         ua=nrel5mw_ua() if aero_options.dynamic_stall else (),
         tower_table=nrel5mw_tower_aero() if aero_options.tower_influence else (),
     )
+
+
+def with_damper(c: Coupled, damper) -> Coupled:
+    """`c` with another roller in each blade at the same x0: a lane of a batch (`rollersim.turbine.run.run_lanes`).
+
+    Only the roller's entries of p change (`roller_parameters` at the run's x0 and operating speed), so the
+    lane shares `c`'s operating point, structure, wind and compiled loop; built as `build` would build it with
+    `damper`, to the last bit of p, without the operating point's trim and the blade's modal analysis again.
+
+    Raises
+    ------
+    InputError
+        `c` has no damper (a turbine13 run has no roller parameters to change).
+    """
+    if c.damper is None:
+        raise InputError("with_damper needs a turbine16 run (built with a damper); this one has none")
+    p = c.p.copy()
+    x0 = float(c.p[c.pidx("x0")])
+    values = roller_parameters(c.turbine, damper, x0, c.op.rotor_speed)
+    for name, v in values.items():
+        p[c.pidx(name)] = v
+    full = dict(zip(c.model.param_names, p[: c.n_model], strict=True))
+    blade2 = blade2_parameters(full, c.op.rotor_speed, damper, full.get("eps", 1e-3))
+    return replace(c, p=p, damper=damper, blade2=blade2)

@@ -10,11 +10,16 @@ instantaneous at t = 0 (blade 1 up), so a small 1P transient remains, which the 
 not write (`rollersim.turbine.run.T_SETTLE`).
 
 `check_time_step` refuses a time step beyond RK4's bounds on the eigenvalues of the coupled turbine linearised
-at that state (`linearised_eigenvalues`). Both use the Functions of `rollersim.turbine.step.static_functions`.
+at that state (`linearised_eigenvalues`). Both use the Functions of `rollersim.turbine.step.static_functions`,
+expanded into SX once per structure (`fast_static_functions`): p is their input, so every run of a structure,
+and every lane of a batch (`rollersim.turbine.run.run_lanes`), shares them.
 """
 
 from __future__ import annotations
 
+import threading
+
+import casadi as ca
 import numpy as np
 
 from rollersim.blade.simulate import check_rk4_step
@@ -29,6 +34,35 @@ from rollersim.turbine.step import static_functions
 _NEWTON_ITERATIONS = 12
 _PHI_SWEEPS = 20
 _STATIC_TOL = 1e-9
+
+
+def structure_key(c: Coupled) -> tuple:
+    """What the Functions of a run depend on besides p: runs with the same key share them (and the compiled loop)."""
+    # The wind's compile key: its grid and components (a field), its shear (a steady sheared wind).
+    key = (c.model, c.variant, type(c.wind), c.wind.compile_key, c.bem.blade, c.bem.options, c.controller)
+    return (*key, c.damper is None, c.aero_options)
+
+
+_FAST: dict = {}
+_FAST_LOCK = threading.Lock()
+
+
+def fast_static_functions(c: Coupled) -> tuple[ca.Function, ca.Function, ca.Function, ca.Function]:
+    """`static_functions` expanded into SX, and the φ0 update alone: ``(f, jac, aero_eq, phi)``, one set per structure.
+
+    CasADi's VM ran the MX Functions of the static start in 68 ms (f) and 98 ms (jac) per call, 218 calls, ~8 s
+    a run on a loaded machine, twice the loop of a 60-s run; expanded (2 s each, once) they take 3.7 and 21 ms,
+    and ``phi(z, t, d, dt, p) -> φ0_next`` (the induction sweeps, without the accelerations) 1.8 ms. Same
+    arithmetic, on the same inputs (checked: identical φ0 and Jacobian).
+    """
+    key = structure_key(c)
+    with _FAST_LOCK:
+        if key not in _FAST:
+            f, jac, aero_eq = (fn.expand() for fn in static_functions(c))
+            args = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+            phi = ca.Function("turbine_static_phi", args, [f(*args)[1]], f.name_in(), ["phi0_next"])
+            _FAST[key] = (f, jac, aero_eq, phi)
+        return _FAST[key]
 
 
 def initial_state(c: Coupled, dt: float, t0: float = 0.0) -> np.ndarray:
@@ -46,13 +80,13 @@ def initial_state(c: Coupled, dt: float, t0: float = 0.0) -> np.ndarray:
     alpha = generator_rate_coefficient(c.model) * gear
     z[c.nq + c.names["q12"]] = op.rotor_speed
     z[c.nq + c.names["q13"]] = (gear - alpha) * op.rotor_speed
-    f, jac, aero_eq = static_functions(c)
+    f, jac, aero_eq, phi = fast_static_functions(c)
     d = c.wind.data(np.array([t0]))[:, 0]
     free = [i for i in range(c.nq) if i != c.names["q12"]]
     names = c.model.state_names
     for iteration in range(_NEWTON_ITERATIONS + 1):  # the last pass only checks the last step
         for _ in range(_PHI_SWEEPS):
-            z[nx : nx + m] = np.asarray(f(z, t0, d, dt, c.p)[1]).ravel()
+            z[nx : nx + m] = np.asarray(phi(z, t0, d, dt, c.p)).ravel()
         acc = np.asarray(f(z, t0, d, dt, c.p)[0]).ravel()
         if not np.all(np.isfinite(acc[free])) or not np.all(np.isfinite(z)):
             raise ConvergenceError(_static_failure(c, "the accelerations are not finite", acc, free, names))
@@ -91,7 +125,7 @@ def _static_failure(c: Coupled, why: str, acc: np.ndarray, free: list[int], name
 
 def linearised_eigenvalues(c: Coupled, z: np.ndarray, t: float, dt: float) -> np.ndarray:
     """Eigenvalues (1/s) of the coupled structure + aerodynamics linearised at z (a, a', T_g, pitch frozen)."""
-    _, jac, _ = static_functions(c)
+    _, jac, _, _ = fast_static_functions(c)
     d = c.wind.data(np.array([t]))[:, 0]
     A = np.asarray(jac(z, t, d, dt, c.p)[1])
     if not np.all(np.isfinite(A)):

@@ -24,7 +24,8 @@ import concurrent.futures
 import importlib
 import math
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 
 import casadi as ca
 import numpy as np
@@ -36,7 +37,7 @@ from rollersim.turbine import channels as ch
 from rollersim.turbine.airfoils import AeroBlade, nrel5mw_aero
 from rollersim.turbine.control import Baseline
 from rollersim.turbine.coupled import Coupled, build
-from rollersim.turbine.initial import check_time_step, initial_state
+from rollersim.turbine.initial import check_time_step, initial_state, structure_key
 from rollersim.turbine.result import TurbineResult
 from rollersim.turbine.section_loads import load_parameters
 from rollersim.turbine.step import CHUNK, chunk_function, observe_function, output_channels
@@ -107,9 +108,10 @@ class _Compiled:
     def __init__(self, fn: ca.Function, backend: str):
         self.fn = fn
         self.cfn: CFunction | None = None
+        self.library = None  # the compiled library's path (its name carries the hash of its source)
         if backend == "compiled":
-            lib = compile_library(fn)
-            self.cfn = load_library(lib, fn.name()) if lib is not None else None
+            self.library = compile_library(fn)
+            self.cfn = load_library(self.library, fn.name()) if self.library is not None else None
         self.backend = "compiled" if self.cfn is not None else "vm"
 
 
@@ -123,10 +125,7 @@ def _compiled(c: Coupled, what: str, backend: str) -> _Compiled:
     runs that share the model, the aerodynamic blade, the controller and the kind of wind share one Function
     and one compiled library.
     """
-    # The wind's compile key: its grid and components (a field), its shear (a steady sheared wind).
-    key = (c.model, c.variant, type(c.wind), c.wind.compile_key, c.bem.blade, c.bem.options, c.controller)
-    key += (c.damper is None, c.aero_options)
-    key += (what, backend)
+    key = (*structure_key(c), what, backend)
     if key not in _COMPILED:
         if what == "chunk":
             fn = chunk_function(c)
@@ -147,12 +146,81 @@ def run(
     progress: Callable[[int, int], None] | None = None,
     allow_coarse_dt: bool = False,
 ) -> TurbineResult:
-    """Simulate the coupled turbine `c` for `t` seconds after `t_settle` seconds of start-up (see `turbine`)."""
+    """Simulate the coupled turbine `c` for `t` seconds after `t_settle` seconds of start-up (see `turbine`).
+
+    A batch of one lane of `run_lanes`: the same code, so a run and the same lane in a batch agree bit for bit.
+    """
+    (out,) = run_lanes(
+        [c], t, dt=dt, t_settle=t_settle, dt_out=dt_out, backend=backend, progress=progress,
+        allow_coarse_dt=allow_coarse_dt,
+    )  # fmt: skip
+    if isinstance(out, DivergedError):
+        raise out
+    return out
+
+
+def _check_lanes(lanes: Sequence[Coupled]) -> None:
+    """Refuse lanes that cannot share one loop: they may differ in p (and the damper it holds) only."""
+    if not lanes:
+        raise InputError("lanes: a batch needs at least one lane")
+    first = lanes[0]
+    for j, c in enumerate(lanes[1:], 1):
+        same = (c.model, c.variant, c.bem, c.controller, c.op, c.aero_options) == (
+            first.model, first.variant, first.bem, first.controller, first.op, first.aero_options,
+        )  # fmt: skip
+        if not (same and c.wind is first.wind and c.turbine is first.turbine and c.p.shape == first.p.shape):
+            raise InputError(
+                f"lanes[{j}] differs from lanes[0] in more than its parameters (model, wind, structure, operating "
+                "point, controller or aerodynamics): build the lanes with rollersim.turbine.coupled.with_damper"
+            )
+
+
+def run_lanes(
+    lanes: Sequence[Coupled],
+    t: float,
+    *,
+    dt: float = DT_DEFAULT,
+    t_settle: float = T_SETTLE,
+    dt_out: float | None = None,
+    backend: str = "compiled",
+    progress: Callable[[int, int], None] | None = None,
+    allow_coarse_dt: bool = False,
+    workers: int = 1,
+) -> list[TurbineResult | DivergedError]:
+    """Simulate a batch of runs that differ in their parameter vector p only (parameter lanes).
+
+    The lanes share the operating point, the structure, the wind and the compiled loop: the wind is sampled
+    once per chunk for all of them, the Functions of the static start are built once, and each chunk of each
+    lane is one call of the same compiled chunk (`rollersim.turbine.step.chunk_function`) on its own state
+    buffer, the calls of one chunk spread over `workers` threads (ctypes releases the GIL; each thread has its
+    own work vectors, `rollersim.core.artefacts.CFunction`). A lane's arithmetic does not depend on the
+    batch, its place in it or the threads: it equals `run` of that lane bit for bit.
+
+    Parameters
+    ----------
+    lanes : sequence of Coupled
+        The runs, e.g. ``[with_damper(c, d) for d in dampers]`` (`rollersim.turbine.coupled.with_damper`).
+    t, dt, t_settle, dt_out, backend, progress, allow_coarse_dt
+        As for `turbine`; dt is checked on every lane.
+    workers : int
+        Threads per chunk (≥ 1).
+
+    Returns
+    -------
+    list
+        Per lane its `TurbineResult`, or the `DivergedError` of a lane whose state became non-finite (the
+        other lanes run on).
+    """
+    lanes = list(lanes)
+    _check_lanes(lanes)
+    c = lanes[0]
     check_range("t", t, 0, lo_open=True, unit="s")
     check_range("dt", dt, 0, lo_open=True, unit="s")
     check_range("t_settle", t_settle, 0, unit="s")
     if backend not in ("compiled", "vm"):
         raise InputError(f"backend = {backend!r}; allowed: 'compiled', 'vm'")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InputError(f"workers = {workers!r}; allowed: an integer >= 1")
     every = 1 if dt_out is None else round(check_range("dt_out", dt_out, dt, unit="s") / dt)
     if dt_out is not None and abs(every * dt - dt_out) > 1e-9 * dt_out:
         raise InputError(f"dt_out = {dt_out:g} s must be a whole multiple of dt = {dt:g} s")
@@ -163,13 +231,14 @@ def run(
     n = n_settle + n_rec
     chans = output_channels(c.model)
     n_out = n_rec // every + 1
+    n_lanes = len(lanes)
     check_memory(
-        f"{t:g} s at dt = {dt:g} s ({n_out} samples)",
-        (n_out + CHUNK) * (len(chans) + c.nz) * BYTES_PER_SAMPLE_VALUE + (CHUNK + 1) * c.wind.n_data * 16,
+        f"{n_lanes} x {t:g} s at dt = {dt:g} s ({n_out} samples)",
+        n_lanes * (n_out + CHUNK) * (len(chans) + c.nz) * BYTES_PER_SAMPLE_VALUE + (CHUNK + 1) * c.wind.n_data * 16,
         "shorten t or raise dt_out",
     )
-    z0 = initial_state(c, dt)
-    dt_max = check_time_step(c, z0, dt, allow_coarse_dt=allow_coarse_dt)
+    Z0 = [initial_state(cj, dt) for cj in lanes]  # one set of static Functions for all (`fast_static_functions`)
+    dt_max = [check_time_step(cj, z0, dt, allow_coarse_dt=allow_coarse_dt) for cj, z0 in zip(lanes, Z0, strict=True)]
     # The two C compiles of a cold cache (about 14 s and 7 s at -O3) run side by side: the compiler is a
     # subprocess, so the thread does not hold the GIL while it waits.
     with concurrent.futures.ThreadPoolExecutor(1) as pool:
@@ -178,83 +247,114 @@ def run(
         observe = pending.result()
     n_chunks = -(-n // CHUNK)
     keep = np.arange(n_settle, n + 1, every)  # step indices written
-    Zk = np.empty((keep.size, c.nz))
-    Zbuf = np.empty((CHUNK + 1, c.nz))
-    Zbuf[0] = z0
-    p = np.ascontiguousarray(c.p)
+    Zk = [np.empty((keep.size, c.nz)) for _ in lanes]
+    Zbuf = [np.empty((CHUNK + 1, c.nz)) for _ in lanes]
+    P = [np.ascontiguousarray(cj.p) for cj in lanes]
+    errors: list[DivergedError | None] = [None] * n_lanes
+    for j in range(n_lanes):
+        Zbuf[j][0] = Z0[j]
+        if keep[0] == 0:
+            Zk[j][0] = Z0[j]
+    w = 1 if keep[0] == 0 else 0
     dt_arr = np.array([dt])
-    w = 0
-    if keep[0] == 0:
-        Zk[0] = z0
-        w = 1
+
+    def advance(j: int, D: np.ndarray, T: np.ndarray, k0: int) -> None:
+        Zb = Zbuf[j]
+        if chunk.cfn is not None:
+            chunk.cfn([Zb[0], D, T, dt_arr, P[j]], [Zb.ctypes.data + Zb.strides[0]])
+        else:
+            Zb[1:] = np.asarray(chunk.fn(Zb[0], D.T, T[None, :], dt, P[j])).T
+        last = min(CHUNK, n - k0)
+        if not np.all(np.isfinite(Zb[last])):
+            bad = int(np.argmax(~np.all(np.isfinite(Zb[1 : last + 1]), axis=1))) + 1
+            errors[j] = DivergedError((k0 + bad) * dt, _divergence_cause(lanes[j], dt, dt_max[j]))
+
     if progress is not None:
         progress(0, n_chunks)  # the start: a progress bar times the first chunk too
-    for k_chunk in range(n_chunks):
-        k0 = k_chunk * CHUNK
-        tk = (k0 + np.arange(CHUNK + 1)) * dt
-        D = np.ascontiguousarray(c.wind.data(np.minimum(tk, n * dt)).T)
-        T = np.ascontiguousarray(tk[:-1])
-        if chunk.cfn is not None:
-            chunk.cfn([Zbuf[0], D, T, dt_arr, p], [Zbuf.ctypes.data + Zbuf.strides[0]])
-        else:
-            Zbuf[1:] = np.asarray(chunk.fn(Zbuf[0], D.T, T[None, :], dt, p)).T
-        last = min(CHUNK, n - k0)
-        if not np.all(np.isfinite(Zbuf[last])):
-            bad = int(np.argmax(~np.all(np.isfinite(Zbuf[1 : last + 1]), axis=1))) + 1
-            raise DivergedError((k0 + bad) * dt, _divergence_cause(c, dt, dt_max))
-        sel = keep[(keep > k0) & (keep <= k0 + last)]
-        Zk[w : w + sel.size] = Zbuf[sel - k0]
-        w += sel.size
-        Zbuf[0] = Zbuf[last]
-        if progress is not None:
-            progress(k_chunk + 1, n_chunks)
+    with concurrent.futures.ThreadPoolExecutor(min(workers, n_lanes)) if workers > 1 else nullcontext() as lane_pool:
+        for k_chunk in range(n_chunks):
+            k0 = k_chunk * CHUNK
+            tk = (k0 + np.arange(CHUNK + 1)) * dt
+            D = np.ascontiguousarray(c.wind.data(np.minimum(tk, n * dt)).T)  # shared by the lanes
+            T = np.ascontiguousarray(tk[:-1])
+            active = [j for j in range(n_lanes) if errors[j] is None]
+            if lane_pool is None:
+                for j in active:
+                    advance(j, D, T, k0)
+            else:
+                list(lane_pool.map(lambda j: advance(j, D, T, k0), active))  # noqa: B023  (used before the next chunk)
+            last = min(CHUNK, n - k0)
+            sel = keep[(keep > k0) & (keep <= k0 + last)]
+            for j in active:
+                if errors[j] is None:
+                    Zk[j][w : w + sel.size] = Zbuf[j][sel - k0]
+                    Zbuf[j][0] = Zbuf[j][last]
+            w += sel.size
+            if progress is not None:
+                progress(k_chunk + 1, n_chunks)
     times = keep * dt
-    Y = _observe_all(c, observe, Zk, times, dt)
-    out = {ch_.name: Y[i] for i, ch_ in enumerate(chans)}
-    attrs = {
-        "model": c.model.name,
-        "variant": c.variant or "base",
-        "backend": chunk.backend,
-        "wind": c.wind.label,
-        "V0": c.op.wind_speed,
-        "region": c.op.region,
-        "trim_rotor_speed_rpm": c.op.rotor_speed * ch.RPM,
-        "trim_pitch_deg": math.degrees(c.op.pitch),
-        "trim_generator_torque": c.op.generator_torque,
-        "dt": dt,
-        "dt_out": every * dt,
-        "t_settle": n_settle * dt,
-        "dt_max_accurate": dt_max,
-        "f0_definition": ch.F0_DEFINITION,
-        **c.aero_options.attrs(),
-        **{f"p_{k}": float(v) for k, v in zip(c.model.param_names, c.p[: c.n_model], strict=True)},
-        "operating_rotor_speed": c.op.rotor_speed,
-    }
-    return TurbineResult(
-        t=times,
-        channels=out,
-        units={x.name: x.unit for x in chans},
-        descriptions={x.name: x.description for x in chans},
-        attrs=attrs,
-    )
+    blocks = _observe_blocks(c, times)
+    L = load_parameters(c.turbine, c.op.rotor_speed)
+    out: list[TurbineResult | DivergedError] = []
+    for j, cj in enumerate(lanes):
+        if errors[j] is not None:
+            out.append(errors[j])
+            continue
+        Y = _observe_all(observe, Zk[j], blocks, dt, P[j], L)
+        attrs = {
+            "model": cj.model.name,
+            "variant": cj.variant or "base",
+            "backend": chunk.backend,
+            "wind": cj.wind.label,
+            "V0": cj.op.wind_speed,
+            "region": cj.op.region,
+            "trim_rotor_speed_rpm": cj.op.rotor_speed * ch.RPM,
+            "trim_pitch_deg": math.degrees(cj.op.pitch),
+            "trim_generator_torque": cj.op.generator_torque,
+            "dt": dt,
+            "dt_out": every * dt,
+            "t_settle": n_settle * dt,
+            "dt_max_accurate": dt_max[j],
+            "f0_definition": ch.F0_DEFINITION,
+            **cj.aero_options.attrs(),
+            **{f"p_{k}": float(v) for k, v in zip(cj.model.param_names, cj.p[: cj.n_model], strict=True)},
+            "operating_rotor_speed": cj.op.rotor_speed,
+        }
+        out.append(
+            TurbineResult(
+                t=times,
+                channels={ch_.name: Y[i] for i, ch_ in enumerate(chans)},
+                units={x.name: x.unit for x in chans},
+                descriptions={x.name: x.description for x in chans},
+                attrs=attrs,
+            )
+        )
+    return out
 
 
-def _observe_all(c: Coupled, observe: _Compiled, Zk: np.ndarray, times: np.ndarray, dt: float) -> np.ndarray:
-    """The channels (n_channels × n) of the stored samples, chunk by chunk through the mapped observe."""
+def _observe_blocks(c: Coupled, times: np.ndarray) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """The inputs of the mapped observe that every lane shares: per block of `CHUNK` samples (m, T, D)."""
     n = times.size
+    blocks = []
+    for k in range(0, n, CHUNK):
+        m = min(CHUNK, n - k)
+        T = np.full(CHUNK, times[k + m - 1])
+        T[:m] = times[k : k + m]
+        blocks.append((m, T, np.ascontiguousarray(c.wind.data(T).T)))
+    return blocks
+
+
+def _observe_all(observe: _Compiled, Zk: np.ndarray, blocks, dt: float, p: np.ndarray, L) -> np.ndarray:
+    """The channels (n_channels × n) of the stored samples, chunk by chunk through the mapped observe."""
+    n = Zk.shape[0]
     ny = observe.fn.size1_out(0)
     Y = np.empty((n, ny))
     dt_arr = np.array([dt])
-    p = np.ascontiguousarray(c.p)
-    L = load_parameters(c.turbine, c.op.rotor_speed)
-    for k in range(0, n, CHUNK):
-        m = min(CHUNK, n - k)
-        Z = np.zeros((CHUNK, c.nz))
+    for b, (m, T, D) in enumerate(blocks):
+        k = b * CHUNK
+        Z = np.zeros((CHUNK, Zk.shape[1]))
         Z[:m] = Zk[k : k + m]
         Z[m:] = Zk[k + m - 1]
-        T = np.full(CHUNK, times[k + m - 1])
-        T[:m] = times[k : k + m]
-        D = np.ascontiguousarray(c.wind.data(T).T)
         if observe.cfn is not None:
             out = np.empty((CHUNK, ny))
             observe.cfn([Z, T, D, dt_arr, p, L], [out])
