@@ -26,6 +26,10 @@ from rollersim.optimize.problem import Problem
 TARGET_RATIO = 0.3
 TARGET_SWEEP_S = 10.0
 TARGET_IPOPT_S = 10.0
+#: Issue 17's targets on the coupled turbine: a batched turbine16 run against the single-run path, the 9 × 9 grid
+#: on 600 s (2 cores).
+TARGET_TURBINE_RATIO = 0.4
+TARGET_COUPLED_GRID_S = 120.0
 
 
 def _casadi_chunk_run(model, f0: np.ndarray, dt: float, p: np.ndarray, repeat: int) -> float:
@@ -129,6 +133,8 @@ def optimize(out=print, quick: bool = False) -> dict:
             f"results {'bit-identical' if same else 'DIFFER'}"
         )
 
+    res |= coupled(out, quick)
+
     # 3. One IPOPT optimisation per mass ratio.
     for mr in (0.02,) if quick else grid.mass_ratio:
         t0 = time.perf_counter()
@@ -141,4 +147,67 @@ def optimize(out=print, quick: bool = False) -> dict:
             f"IPOPT m/m0 = {mr:g}: eta {100 * opt.eta:.2f} % at omega_d/omega0 = {opt.freq_ratio:.4f}, "
             f"mu = {opt.mu:.4f}{vs}; {opt.evaluations} simulations, {wall:.2f} s (target <= {TARGET_IPOPT_S:g} s)"
         )
+    return res
+
+
+def coupled(out=print, quick: bool = False) -> dict:
+    """Issue 17's figures on the coupled turbine; return them (s, and the ratio).
+
+    Batched turbine16 per run against the single-run path, the coupled grid, the reduced model's optimisation.
+
+    The single-run path is `rollersim.turbine` with the damper (its defaults: every sample observed), once per
+    design as a user would call it; the batch is `rollersim.turbine.run.run_lanes` over `coupled.TASK_LANES` designs
+    on two threads, at the design runs' output interval (`rollersim.optimize.coupled.DT_OUT`), as the grid runs it.
+    With ``quick``: the paper's field (the compiled loop the tests share), 5-s records, 2 lanes and a 2 × 2 grid.
+    """
+    import os  # noqa: PLC0415
+
+    import rollersim  # noqa: PLC0415
+    from rollersim.optimize import coupled as cp  # noqa: PLC0415
+    from rollersim.turbine.coupled import with_damper  # noqa: PLC0415
+    from rollersim.turbine.run import run_lanes  # noqa: PLC0415
+
+    problem = cp.CoupledProblem(t=5.0, t_settle=2.0, turbulence="paper") if quick else cp.CoupledProblem()
+    n_lanes = 2 if quick else cp.TASK_LANES
+    res: dict[str, float] = {}
+    _, c16 = cp._reference(problem)  # field, operating point and modes once, as the grid's tasks do
+    designs = [(fr, 0.03) for fr in np.linspace(0.9, 1.0, n_lanes)]
+    spec = problem.spec
+    field = spec.field()
+    kw = {"dt": problem.dt, "t_settle": problem.t_settle}
+    rollersim.turbine(field, problem.t, damper=problem.damper(*designs[0]), x0=problem.x0, **kw)  # warm-up: compile
+    t0 = time.perf_counter()
+    rollersim.turbine(field, problem.t, damper=problem.damper(*designs[0]), x0=problem.x0, **kw)
+    res["turbine16_single_run_s"] = time.perf_counter() - t0
+    lanes = [with_damper(c16, problem.damper(*d)) for d in designs]
+    workers = min(2, os.cpu_count() or 1)
+    t0 = time.perf_counter()
+    run_lanes(lanes, problem.t, dt_out=cp.DT_OUT, workers=workers, **kw)
+    res["turbine16_batched_per_run_s"] = (time.perf_counter() - t0) / n_lanes
+    res["turbine16_batched_over_single"] = res["turbine16_batched_per_run_s"] / res["turbine16_single_run_s"]
+    out(
+        f"turbine16 per run ({problem.t:g} s after {problem.t_settle:g} s, dt = {problem.dt:g} s): batched "
+        f"({n_lanes} lanes, {workers} threads, output every {cp.DT_OUT:g} s) "
+        f"{res['turbine16_batched_per_run_s']:.2f} s, single-run path (rollersim.turbine) "
+        f"{res['turbine16_single_run_s']:.2f} s: ratio {res['turbine16_batched_over_single']:.2f} "
+        f"(target <= {TARGET_TURBINE_RATIO})"
+    )
+    fr = (0.9, 1.0) if quick else cp.DEFAULT_FREQ_RATIO
+    mu = (0.02, 0.04) if quick else cp.DEFAULT_MU
+    with tempfile.TemporaryDirectory(prefix="rollersim-bench-") as tmp:
+        t0 = time.perf_counter()
+        cp.coupled_grid(problem, fr, mu, Path(tmp) / "store", workers=workers, progress=False)
+        res["coupled_grid_s"] = time.perf_counter() - t0
+    out(
+        f"coupled grid {len(fr)} x {len(mu)} + the run without damper on {problem.t:g} s, {workers} local threads: "
+        f"{res['coupled_grid_s']:.1f} s (target <= {TARGET_COUPLED_GRID_S:g} s for 9 x 9 on 600 s, 2 cores)"
+    )
+    red = cp.reduced_optimum(problem)
+    res["reduced_optimum_s"] = red["wall_s"]
+    res["reduced_load_s"] = red["load_s"]
+    out(
+        f"reduced model's optimum ({red['model']}): omega_d/omega0 = {red['freq_ratio']:.4f}, mu = {red['mu']:.4f}, "
+        f"eta {100 * red['eta']:.2f} %, {red['wall_s']:.1f} s (of which the turbine load {red['load_s']:.1f} s, "
+        "from the cache when it holds it)"
+    )
     return res

@@ -509,6 +509,7 @@ def reduced_optimum(problem: CoupledProblem, progress: bool = False) -> dict:
     t0 = time.perf_counter()
     with Progress("turbine loads") if progress else nullcontext() as report:
         record = turbine_load(problem.spec, progress=report)
+    load_s = time.perf_counter() - t0
     opt = ipopt.optimize_problem(Problem(REDUCED_PRESET, record), problem.mass_ratio, problem.x0)
     return {
         "freq_ratio": opt.freq_ratio,
@@ -516,6 +517,7 @@ def reduced_optimum(problem: CoupledProblem, progress: bool = False) -> dict:
         "eta": opt.eta,
         "model": f"2-DOF, {REDUCED_PRESET} preset, on the turbine load (IPOPT)",
         "wall_s": time.perf_counter() - t0,
+        "load_s": load_s,
     }
 
 
