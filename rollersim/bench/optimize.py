@@ -170,7 +170,7 @@ def coupled(out=print, quick: bool = False) -> dict:
     problem = cp.CoupledProblem(t=5.0, t_settle=2.0, turbulence="paper") if quick else cp.CoupledProblem()
     n_lanes = 2 if quick else cp.TASK_LANES
     res: dict[str, float] = {}
-    _, c16 = cp._reference(problem)  # field, operating point and modes once, as the grid's tasks do
+    _, c16 = cp.reference_runs(problem)  # field, operating point and modes once, as the grid's tasks do
     designs = [(fr, 0.03) for fr in np.linspace(0.9, 1.0, n_lanes)]
     spec = problem.spec
     field = spec.field()

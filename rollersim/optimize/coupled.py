@@ -40,7 +40,7 @@ import os
 import tempfile
 import time
 from contextlib import nullcontext
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -223,12 +223,26 @@ class CoupledProblem:
 
 
 @functools.cache
-def _reference(problem: CoupledProblem):
-    """The turbine13 and turbine16 runs of `problem`, built once per process (field, operating point, modes)."""
+def _built(problem: CoupledProblem):
+    """The field and the turbine13 and turbine16 runs of `problem`, built once per process (operating point, modes)."""
     from rollersim.turbine.coupled import build  # noqa: PLC0415
 
-    field_ = problem.spec.field()
-    return build(field_), build(field_, damper=problem.damper(1.0, 0.03), x0=problem.x0)
+    source = problem.spec.field()
+    return source, build(source), build(source, damper=problem.damper(1.0, 0.03), x0=problem.x0)
+
+
+def reference_runs(problem: CoupledProblem):
+    """The turbine13 and turbine16 runs of `problem` on a wind stream of their own, for one batch.
+
+    The field's stream (`rollersim.turbine.wind_input.FieldWind`) reads the field forward and cannot serve two
+    threads: each batch gets its own over the shared field (whose planes are a function of the seed), and the
+    runs differ from `_built`'s in that stream only, so they share its compiled loop and static Functions.
+    """
+    from rollersim.turbine.wind_input import FieldWind  # noqa: PLC0415
+
+    source, c13, c16 = _built(problem)
+    wind = FieldWind(source)
+    return replace(c13, wind=wind), replace(c16, wind=wind)
 
 
 def kernel_identity(problem: CoupledProblem) -> dict:
@@ -236,7 +250,7 @@ def kernel_identity(problem: CoupledProblem) -> dict:
     from rollersim.turbine.run import _compiled  # noqa: PLC0415
 
     out = {}
-    for c in _reference(problem):
+    for c in _built(problem)[1:]:
         chunk = _compiled(c, "chunk", "compiled")
         out[c.model.name] = {
             "manifest_sha256": c.model.manifest["manifest_sha256"],
@@ -257,7 +271,7 @@ def run_designs(problem: CoupledProblem, args: tuple, designs: np.ndarray) -> di
 
     (threads,) = args
     designs = np.atleast_2d(np.asarray(designs, float))
-    c13, c16 = _reference(problem)
+    c13, c16 = reference_runs(problem)
     out = {k: np.full(designs.shape[0], math.nan) for k in FIELDS}
     out["diverged"] = np.zeros(designs.shape[0])
     base = np.all(np.isnan(designs), axis=1)
@@ -317,7 +331,9 @@ def _task_key(ident: dict, designs: np.ndarray) -> str:
 
 
 def _identity(problem: CoupledProblem, what: dict) -> dict:
-    return {"problem": problem.describe(), "kernel": kernel_identity(problem), "dt_out": DT_OUT, **what}
+    # The track's arc only flags designs, the runs do not depend on it: a store serves every arc.
+    described = {k: v for k, v in problem.describe().items() if k != "theta_max"}
+    return {"problem": described, "kernel": kernel_identity(problem), "dt_out": DT_OUT, **what}
 
 
 def _run_jobs(problem, jobs, *, scheduler, workers, threads):
@@ -364,7 +380,7 @@ def coupled_grid(
     """
     import xarray as xr  # noqa: PLC0415
 
-    from rollersim.optimize.sweep import check_scheduler, parse_scheduler  # noqa: PLC0415
+    from rollersim.optimize.sweep import check_scheduler  # noqa: PLC0415
 
     fr = np.array(sorted(float(v) for v in freq_ratio))
     mus = np.array(sorted(float(v) for v in mu))
@@ -377,8 +393,7 @@ def coupled_grid(
     for v in fr:
         problem.damper(v, mus[0])  # the design's own checks (RollerDamper.from_tuning), before any run
     if scheduler is not None:
-        parse_scheduler(scheduler) if not scheduler.startswith("inproc://") else None
-        check_scheduler(scheduler)
+        check_scheduler(scheduler)  # the address, then a greeting (or the in-process cluster's inproc://)
     if store is None:
         with tempfile.TemporaryDirectory(prefix="rollersim-coupled-") as tmp:
             return coupled_grid(problem, fr, mus, Path(tmp) / "store", scheduler=scheduler, workers=workers,
@@ -542,6 +557,8 @@ class CoupledOptimum:
         The 1P share of the root-moment DEL (`one_p_share`) without damper and with the coupled optimum.
     flagged : list of dict
         Every evaluated design that is not ranked, with why.
+    evaluated : list of dict
+        Every design evaluated (the grid's and the search's), described as `reduced` and `coupled` are.
     grid : xarray.Dataset
         The grid (`coupled_grid`).
     search : list of dict
@@ -559,6 +576,7 @@ class CoupledOptimum:
     coupled: dict
     one_p_share: dict
     flagged: list
+    evaluated: list
     grid: object
     search: list
     evaluations: int
@@ -577,9 +595,7 @@ class CoupledOptimum:
                 return [clean(x) for x in v]
             return v
 
-        d = {k: getattr(self, k) for k in ("objective", "problem", "baseline", "reduced", "coupled", "one_p_share",
-                                           "flagged", "search", "evaluations", "wall_s", "reduced_wall_s")}  # fmt: skip
-        return clean(d)
+        return clean({k: getattr(self, k) for k in _JSON_FIELDS})
 
     def lines(self) -> list[str]:
         """The summary a designer reads: the two optima side by side, every objective with and without damper."""
@@ -618,6 +634,13 @@ class CoupledOptimum:
         return out
 
 
+#: The attributes of a `CoupledOptimum` in its JSON form (the grid's arrays are in its dataset).
+_JSON_FIELDS = (
+    "objective", "problem", "baseline", "reduced", "coupled", "one_p_share", "flagged", "evaluated", "search",
+    "evaluations", "wall_s", "reduced_wall_s",
+)  # fmt: skip
+
+
 def _design(d: dict) -> str:
     return f"{d['freq_ratio']:.4f}, {d['mu']:.4f}"
 
@@ -629,6 +652,23 @@ def _describe_design(ev: Evaluations, freq_ratio: float, mu: float, **extra) -> 
         d[f"change_{k}"] = v[k] / ev.baseline[k] - 1
     d["flag"] = ev.flagged(freq_ratio, mu)
     return d | extra
+
+
+def best_design(ev: Evaluations, objective: str) -> tuple[float, float]:
+    """The evaluated design (ωd/ω0, μ) of least `objective` among those not flagged (ties: the smaller values).
+
+    Raises
+    ------
+    InputError
+        Every evaluated design is flagged: none may be ranked.
+    """
+    best = min(ev.values, key=lambda k: (ev.score(objective, *k), k))
+    if not math.isfinite(ev.score(objective, *best)):
+        raise InputError(
+            "every evaluated design is flagged (diverged, leaves its track or turns over): none to rank; widen "
+            "the track's arc (theta_max) or the grid"
+        )
+    return best
 
 
 def check_objective(objective: str) -> str:
@@ -704,10 +744,7 @@ def optimize_coupled(
                         scheduler=scheduler, workers=workers)  # fmt: skip
     x_red = np.clip([reduced["freq_ratio"], reduced["mu"]], [b[0] for b in BOUNDS.values()],
                     [b[1] for b in BOUNDS.values()])  # fmt: skip
-    ranked = sorted(ev.values, key=lambda k: (ev.score(objective, *k), k))
-    best = ranked[0]
-    if not math.isfinite(ev.score(objective, *best)):
-        raise InputError("every evaluated design is flagged (diverged, leaves its track or turns over): none to rank")
+    best = best_design(ev, objective)
     grid_keys = {ev.key(a, b) for a in fr for b in mus}
     flagged = [{"freq_ratio": k[0], "mu": k[1], "flag": ev.flagged(*k)} for k in sorted(ev.values) if ev.flagged(*k)]
     reduced_d = _describe_design(ev, *x_red, eta=reduced["eta"], model=reduced["model"])
@@ -720,6 +757,7 @@ def optimize_coupled(
         coupled=coupled_d,
         one_p_share={"baseline": one_p_share(ev.baseline), "coupled": one_p_share(coupled_d)},
         flagged=flagged,
+        evaluated=[_describe_design(ev, *k) for k in sorted(ev.values)],
         grid=ds,
         search=path,
         evaluations=len(ev.values) + 1,
