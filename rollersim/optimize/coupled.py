@@ -513,9 +513,10 @@ def local_search(
 def reduced_optimum(problem: CoupledProblem, progress: bool = False) -> dict:
     """The 2-DOF optimum on the turbine load of the same field and record: the search's start.
 
-    The ``nrel5mw`` preset (the turbine's blade) under blade 1's edgewise modal load of the turbine13 run in the
-    same field (`rollersim.turbine.loads.turbine_load`, cached), optimised by IPOPT
-    (`rollersim.optimize.ipopt.optimize_problem`) at the problem's m/m0 and x0.
+    The paper's procedure: the ``nrel5mw`` preset (the turbine's blade) under the aerodynamic part of blade 1's
+    edgewise modal load of the turbine13 run in the same field (`rollersim.turbine.loads.turbine_load`, cached),
+    optimised by IPOPT (`rollersim.optimize.ipopt.optimize_problem`) at the problem's m/m0 and x0. A consistent
+    reduced model (issue 17, point 1) gives another start; pass it to `optimize_coupled` as ``start``.
     """
     from rollersim.optimize import ipopt  # noqa: PLC0415
     from rollersim.optimize.problem import Problem  # noqa: PLC0415
@@ -523,7 +524,7 @@ def reduced_optimum(problem: CoupledProblem, progress: bool = False) -> dict:
 
     t0 = time.perf_counter()
     with Progress("turbine loads") if progress else nullcontext() as report:
-        record = turbine_load(problem.spec, progress=report)
+        record = turbine_load(problem.spec, part="aero", progress=report)  # the paper's procedure: its f0
     load_s = time.perf_counter() - t0
     opt = ipopt.optimize_problem(Problem(REDUCED_PRESET, record), problem.mass_ratio, problem.x0)
     return {

@@ -100,7 +100,8 @@ def test_optimum_reports_every_objective_with_and_without_the_damper(study):
         assert key in text
         for d in (opt.reduced, opt.coupled):
             assert d[f"change_{key}"] == pytest.approx(d[key] / opt.baseline[key] - 1)
-    assert "reduced optimum" in text and "coupled optimum" in text
+    assert "reduced optimum" in text
+    assert "coupled optimum" in text
     assert "1P share of the RootMxc1 DEL" in text
     # The damper acts on the edgewise band; the 1P share (gravity swing, which it cannot act on) stays large.
     assert opt.coupled["edge_std"] < opt.baseline["edge_std"]
@@ -129,7 +130,8 @@ def test_a_narrower_track_flags_designs_from_the_same_store(study, monkeypatch):
     ds = cp.coupled_grid(narrow, FREQ_RATIO, MU, store, progress=False, evaluations=ev)
     flagged = ds["flagged"].values.astype(bool)
     assert np.array_equal(flagged, ds["theta_max"].values > arc)
-    assert flagged.any() and not flagged.all()
+    assert flagged.any()
+    assert not flagged.all()
     fr, mu = cp.best_design(ev, "edge_std")
     assert ev.flagged(fr, mu) is None
     assert ev.values[ev.key(fr, mu)]["edge_std"] == float(ds["edge_std"].where(~ds["flagged"].astype(bool)).min())
@@ -153,7 +155,7 @@ def test_bad_inputs_are_refused_before_any_run():
         cp.optimize_coupled(PROBLEM, objective="rms")
     with pytest.raises(InputError, match="start freq_ratio = 3"):
         cp.optimize_coupled(PROBLEM, start=(3.0, 0.03))
-    with pytest.raises(InputError, match="mu = 0.5"):
+    with pytest.raises(InputError, match=r"mu = 0\.5"):
         cp.coupled_grid(PROBLEM, (0.95,), (0.5,), progress=False)
     with pytest.raises(InputError, match="divides the output interval"):
         cp.CoupledProblem(t=10.0, dt=0.03)

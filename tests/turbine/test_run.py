@@ -416,3 +416,54 @@ def test_pitched_frame_channels_are_the_coned_ones_rotated_by_the_pitch(steady):
     scale = np.max(np.abs(steady["RootMyc2"]))
     np.testing.assert_allclose(steady["RootMxb2"], c * steady["RootMxc2"] - s * steady["RootMyc2"], atol=1e-12 * scale)
     np.testing.assert_allclose(steady["RootMyb2"], s * steady["RootMxc2"] + c * steady["RootMyc2"], atol=1e-12 * scale)
+
+
+# --- parameter lanes (run_lanes) -----------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def paper_field():
+    from rollersim.turbine.loads import LoadSpec  # noqa: PLC0415
+
+    # The paper's field: the compiled turbine16 loop that tests/studies/test_turbine16.py uses (same grid).
+    return LoadSpec(V0=V0, I=0.1, seed=1, t=3.0, turbulence="paper").field()
+
+
+def _roller(freq_ratio, mu):
+    return rollersim.RollerDamper.from_tuning(rollersim.nrel5mw(x0=45.0), 0.02, freq_ratio, mu)
+
+
+@pytest.fixture(scope="module")
+def reference16(paper_field):
+    return build(paper_field, damper=_roller(0.95, 0.03), x0=45.0)
+
+
+def test_a_lane_of_a_batch_equals_the_single_run_bit_for_bit(paper_field, reference16):
+    from rollersim.turbine.coupled import with_damper  # noqa: PLC0415
+
+    designs = [(0.95, 0.03), (1.0, 0.01), (0.9, 0.05)]
+    alone = build(paper_field, damper=_roller(*designs[1]), x0=45.0)
+    lanes = [with_damper(reference16, _roller(*d)) for d in designs]
+    assert np.array_equal(lanes[1].p, alone.p)  # the lane's parameters are those `build` gives
+    single = run.run(alone, 2.0, t_settle=1.0)
+    batch = run.run_lanes(lanes, 2.0, t_settle=1.0, workers=2)  # on two threads, the lane in the middle
+    assert single.channels.keys() == batch[1].channels.keys()
+    for name, values in single.channels.items():
+        assert np.array_equal(values, batch[1][name]), name
+    assert single.attrs == batch[1].attrs
+    # The lanes are the designs: the rollers move differently.
+    assert not np.array_equal(batch[0]["theta1"], batch[1]["theta1"])
+
+
+def test_lanes_that_differ_in_more_than_p_are_refused(reference16):
+    import dataclasses  # noqa: PLC0415
+
+    from rollersim.turbine.coupled import with_damper  # noqa: PLC0415
+
+    other_wind = dataclasses.replace(reference16, wind=wind_input.FieldWind(reference16.wind._origin))
+    with pytest.raises(InputError, match=r"lanes\[1\] differs from lanes\[0\] in more than its parameters"):
+        run.run_lanes([reference16, other_wind], 1.0)
+    with pytest.raises(InputError, match="with_damper needs a turbine16 run"):
+        with_damper(dataclasses.replace(reference16, damper=None), _roller(0.95, 0.03))
+    with pytest.raises(InputError, match="workers = 0"):
+        run.run_lanes([reference16], 1.0, workers=0)
