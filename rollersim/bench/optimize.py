@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -150,7 +151,7 @@ def optimize(out=print, quick: bool = False) -> dict:
     return res
 
 
-def coupled(out=print, quick: bool = False) -> dict:
+def coupled(out=print, quick: bool = False, t: float | None = None, grid: int | None = None) -> dict:
     """Issue 17's figures on the coupled turbine; return them (s, and the ratio).
 
     Batched turbine16 per run against the single-run path, the coupled grid, the reduced model's optimisation.
@@ -159,6 +160,7 @@ def coupled(out=print, quick: bool = False) -> dict:
     design as a user would call it; the batch is `rollersim.turbine.run.run_lanes` over `coupled.TASK_LANES` designs
     on two threads, at the design runs' output interval (`rollersim.optimize.coupled.DT_OUT`), as the grid runs it.
     With ``quick``: the paper's field (the compiled loop the tests share), 5-s records, 2 lanes and a 2 × 2 grid.
+    `t` (s) and `grid` (points per axis) override the record and the grid (a shorter measurement on a busy machine).
     """
     import os  # noqa: PLC0415
 
@@ -168,6 +170,8 @@ def coupled(out=print, quick: bool = False) -> dict:
     from rollersim.turbine.run import run_lanes  # noqa: PLC0415
 
     problem = cp.CoupledProblem(t=5.0, t_settle=2.0, turbulence="paper") if quick else cp.CoupledProblem()
+    if t is not None:
+        problem = replace(problem, t=float(t))
     n_lanes = 2 if quick else cp.TASK_LANES
     res: dict[str, float] = {}
     _, c16 = cp.reference_runs(problem)  # field, operating point and modes once, as the grid's tasks do
@@ -194,6 +198,8 @@ def coupled(out=print, quick: bool = False) -> dict:
     )
     fr = (0.9, 1.0) if quick else cp.DEFAULT_FREQ_RATIO
     mu = (0.02, 0.04) if quick else cp.DEFAULT_MU
+    if grid is not None:
+        fr, mu = tuple(np.linspace(0.85, 1.05, grid)), tuple(np.linspace(0.0, 0.08, grid))
     with tempfile.TemporaryDirectory(prefix="rollersim-bench-") as tmp:
         t0 = time.perf_counter()
         cp.coupled_grid(problem, fr, mu, Path(tmp) / "store", workers=workers, progress=False)
