@@ -222,9 +222,16 @@ class CoupledProblem:
         return asdict(self) | {"freq_ratio_reference": f"omega0 of the {REDUCED_PRESET} preset"}
 
 
-@functools.cache
 def _built(problem: CoupledProblem):
-    """The field and the turbine13 and turbine16 runs of `problem`, built once per process (operating point, modes)."""
+    """The field and the turbine13 and turbine16 runs of `problem`, built once per process (operating point, modes).
+
+    The track's arc only flags designs: problems that differ in it share the runs.
+    """
+    return _built_once(replace(problem, theta_max=None))
+
+
+@functools.cache
+def _built_once(problem: CoupledProblem):
     from rollersim.turbine.coupled import build  # noqa: PLC0415
 
     source = problem.spec.field()

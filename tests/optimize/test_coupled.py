@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -14,8 +15,8 @@ from rollersim.turbine import run as turbine_run
 from rollersim.turbine.result import TurbineResult
 
 # A short record in the paper's field: the compiled turbine16 loop of tests/studies/test_turbine16.py (same
-# field grid), 10 s after the default start-up; a 3 × 3 grid around the Fig. 11 tuning, the search from its centre.
-PROBLEM = cp.CoupledProblem(t=10.0, turbulence="paper")
+# field grid), 10 s after 5 s of start-up; a 3 × 3 grid around the Fig. 11 tuning, the search from its centre.
+PROBLEM = cp.CoupledProblem(t=10.0, t_settle=5.0, turbulence="paper")
 FREQ_RATIO, MU, START = (0.9, 0.95, 1.0), (0.01, 0.03, 0.05), (0.95, 0.03)
 
 
@@ -123,9 +124,9 @@ def test_a_second_run_takes_everything_from_the_store_and_gives_the_same_optimum
 def test_a_narrower_track_flags_designs_from_the_same_store(study, monkeypatch):
     opt, store = study
     monkeypatch.setattr(turbine_run, "run_lanes", lambda *a, **k: pytest.fail("the arc needs no new run"))
-    thetas = sorted(d["theta_max"] for d in opt.evaluated)
-    arc = 0.5 * (thetas[0] + thetas[-1])
-    narrow = cp.CoupledProblem(t=PROBLEM.t, turbulence="paper", theta_max=arc)
+    thetas = opt.grid["theta_max"].values
+    arc = 0.5 * (thetas.min() + thetas.max())  # between the grid's swings: some designs leave a track this short
+    narrow = dataclasses.replace(PROBLEM, theta_max=arc)
     ev = cp.Evaluations(narrow)
     ds = cp.coupled_grid(narrow, FREQ_RATIO, MU, store, progress=False, evaluations=ev)
     flagged = ds["flagged"].values.astype(bool)
