@@ -204,7 +204,7 @@ class CoupledProblem:
 
     def blade(self):
         """The ``nrel5mw`` preset at x0: its ω0 is what ωd/ω0 refers to, its m0 what m/m0 does."""
-        return params.preset(REDUCED_PRESET, x0=self.x0)
+        return _preset_blade(self.x0)
 
     def damper(self, freq_ratio: float, mu: float):
         """The roller of design (ωd/ω0, μ): `RollerDamper.from_tuning` on `blade`."""
@@ -214,8 +214,7 @@ class CoupledProblem:
         """The half arc (rad) beyond which design (ωd/ω0, μ) is flagged (`theta_max`, else the arc that fits)."""
         if self.theta_max is not None:
             return self.theta_max
-        arc = track_arc(self.blade(), self.damper(freq_ratio, mu))
-        return math.pi if arc is None else arc
+        return _fitting_arc(self.x0, self.mass_ratio, float(freq_ratio), float(mu))
 
     def describe(self) -> dict:
         """The problem as JSON values."""
@@ -228,6 +227,19 @@ def _built(problem: CoupledProblem):
     The track's arc only flags designs: problems that differ in it share the runs.
     """
     return _built_once(replace(problem, theta_max=None))
+
+
+@functools.cache
+def _preset_blade(x0: float):
+    # The preset's modal analysis takes a while; the ranking asks for the blade of every design many times.
+    return params.preset(REDUCED_PRESET, x0=x0)
+
+
+@functools.cache
+def _fitting_arc(x0: float, mass_ratio: float, freq_ratio: float, mu: float) -> float:
+    blade = _preset_blade(x0)
+    arc = track_arc(blade, params.RollerDamper.from_tuning(blade, mass_ratio, freq_ratio, mu))
+    return math.pi if arc is None else arc
 
 
 @functools.cache
