@@ -159,7 +159,7 @@ def coupled(out=print, quick: bool = False, t: float | None = None, grid: int | 
     The single-run path is `rollersim.turbine` with the damper (its defaults: every sample observed), once per
     design as a user would call it; the batch is `rollersim.turbine.run.run_lanes` over `coupled.TASK_LANES` designs
     on two threads, at the design runs' output interval (`rollersim.optimize.coupled.DT_OUT`), as the grid runs it.
-    With ``quick``: the paper's field (the compiled loop the tests share), 5-s records, 2 lanes and a 2 × 2 grid.
+    With ``quick``: the paper's field (the compiled loop the tests share), 5-s records, 2 lanes and a 1 × 1 grid.
     `t` (s) and `grid` (points per axis) override the record and the grid (a shorter measurement on a busy machine).
     """
     import os  # noqa: PLC0415
@@ -196,8 +196,8 @@ def coupled(out=print, quick: bool = False, t: float | None = None, grid: int | 
         f"{res['turbine16_single_run_s']:.2f} s: ratio {res['turbine16_batched_over_single']:.2f} "
         f"(target <= {TARGET_TURBINE_RATIO})"
     )
-    fr = (0.9, 1.0) if quick else cp.DEFAULT_FREQ_RATIO
-    mu = (0.02, 0.04) if quick else cp.DEFAULT_MU
+    fr = (0.95,) if quick else cp.DEFAULT_FREQ_RATIO
+    mu = (0.03,) if quick else cp.DEFAULT_MU
     if grid is not None:
         fr, mu = tuple(np.linspace(0.85, 1.05, grid)), tuple(np.linspace(0.0, 0.08, grid))
     with tempfile.TemporaryDirectory(prefix="rollersim-bench-") as tmp:
