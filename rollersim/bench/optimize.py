@@ -164,10 +164,9 @@ def coupled(out=print, quick: bool = False, t: float | None = None, grid: int | 
     """
     import os  # noqa: PLC0415
 
-    import rollersim  # noqa: PLC0415
     from rollersim.optimize import coupled as cp  # noqa: PLC0415
     from rollersim.turbine.coupled import with_damper  # noqa: PLC0415
-    from rollersim.turbine.run import run_lanes  # noqa: PLC0415
+    from rollersim.turbine.run import run_lanes, turbine  # noqa: PLC0415
 
     problem = cp.CoupledProblem(t=5.0, t_settle=2.0, turbulence="paper") if quick else cp.CoupledProblem()
     if t is not None:
@@ -179,9 +178,9 @@ def coupled(out=print, quick: bool = False, t: float | None = None, grid: int | 
     spec = problem.spec
     field = spec.field()
     kw = {"dt": problem.dt, "t_settle": problem.t_settle}
-    rollersim.turbine(field, problem.t, damper=problem.damper(*designs[0]), x0=problem.x0, **kw)  # warm-up: compile
+    turbine(field, problem.t, damper=problem.damper(*designs[0]), x0=problem.x0, **kw)  # warm-up: compile
     t0 = time.perf_counter()
-    rollersim.turbine(field, problem.t, damper=problem.damper(*designs[0]), x0=problem.x0, **kw)
+    turbine(field, problem.t, damper=problem.damper(*designs[0]), x0=problem.x0, **kw)
     res["turbine16_single_run_s"] = time.perf_counter() - t0
     lanes = [with_damper(c16, problem.damper(*d)) for d in designs]
     workers = min(2, os.cpu_count() or 1)
