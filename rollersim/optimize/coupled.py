@@ -386,6 +386,8 @@ def coupled_grid(
 ):
     """The grid (ωd/ω0 × μ) on turbine16, and the run without damper: every objective, resumable from `store`.
 
+    `evaluations`, when given, receives every design's values and the run without damper (for a search after it).
+
     Tasks: the run without damper, then rows of at most `TASK_LANES` designs, each one batch of lanes
     (`rollersim.turbine.run.run_lanes`); each finished task is stored at once (`rollersim.optimize.store.Store`,
     verified by its key when reused), so that a killed grid resumes where it stopped. `scheduler` and `workers`
@@ -454,9 +456,7 @@ def coupled_grid(
     data["flagged"] = (("freq_ratio", "mu"), flags, {"long_name": "1: diverged, leaves its track or turns over"})
     attrs = {f"baseline_{k}": v for k, v in ev.baseline.items() if k in UNITS}
     attrs |= {f"problem_{k}": v for k, v in problem.describe().items() if v is not None}
-    ds = xr.Dataset(data, coords={"freq_ratio": fr, "mu": mus}, attrs=attrs)
-    ds.attrs["evaluations"] = ev  # not written (a Python object); `optimize_coupled` pops it
-    return ds
+    return xr.Dataset(data, coords={"freq_ratio": fr, "mu": mus}, attrs=attrs)
 
 
 def local_search(
@@ -749,7 +749,6 @@ def optimize_coupled(
     ev = Evaluations(problem)
     ds = coupled_grid(problem, freq_ratio, mu, store, scheduler=scheduler, workers=workers, progress=progress,
                       evaluations=ev)  # fmt: skip
-    ds.attrs.pop("evaluations")
     if start is None:
         reduced = reduced_optimum(problem, progress=progress)
     else:
