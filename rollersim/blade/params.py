@@ -155,6 +155,12 @@ class BladeModal:
     planform : Planform or None
         The blade's chord and thickness along the span, for `design_findings`' bounds on the roller's and the
         track's size; None: unknown (those checks are then not made).
+    omega_ref : float or None
+        The frequency (rad/s) a tuning ratio ωd/ω of this blade refers to (`RollerDamper.from_tuning`); None:
+        ω0 = √(k0/m0) of eq. (16), the paper's. The consistent reduced model of a turbine
+        (`rollersim.turbine.reduced`) sets the coupled edgewise frequency in the rotating frame.
+    omega_ref_name : str
+        What `omega_ref` is, for outputs (`tuning_reference`).
     """
 
     m0: float
@@ -173,6 +179,8 @@ class BladeModal:
     name: str = "custom"
     blade_mass: float | None = None
     planform: Planform | None = None
+    omega_ref: float | None = None
+    omega_ref_name: str = ""
 
     def __post_init__(self) -> None:
         check_range("blade.m0", self.m0, 0, lo_open=True, unit="kg")
@@ -192,6 +200,8 @@ class BladeModal:
         check_range("blade.m2", self.m2, 0)
         if self.blade_mass is not None:
             check_range("blade.blade_mass", self.blade_mass, 0, lo_open=True, unit="kg")
+        if self.omega_ref is not None:
+            check_range("blade.omega_ref", self.omega_ref, 0, lo_open=True, hi_open=True, unit="rad/s")
         if self.planform is not None and not isinstance(self.planform, Planform):
             raise InputError(f"blade.planform must be a Planform or None; got {type(self.planform).__name__}")
 
@@ -214,6 +224,17 @@ class BladeModal:
     def omega0(self) -> float:
         """√(k0/m0) (rad/s, eq. 16)."""
         return math.sqrt(self.k0 / self.m0)
+
+    @property
+    def tuning_frequency(self) -> float:
+        """The frequency (rad/s) that ωd/ω of a tuning refers to: `omega_ref`, or ω0 when it is None."""
+        return self.omega0 if self.omega_ref is None else self.omega_ref
+
+    @property
+    def tuning_reference(self) -> str:
+        """What `tuning_frequency` is, in words with its value, for every output that states a freq_ratio."""
+        name = self.omega_ref_name or "omega0 = sqrt(k0/m0) of the blade (eq. 16)"
+        return f"{name}, {self.tuning_frequency:.4f} rad/s ({self.tuning_frequency / (2 * math.pi):.4f} Hz)"
 
     @property
     def c0(self) -> float:
@@ -321,35 +342,45 @@ class RollerDamper:
         r: float | None = None,
         alpha: float | None = None,
         R0: float | None = None,
+        omega_ref: float | None = None,
     ) -> RollerDamper:
-        """A roller tuned to the blade: m = (m/m0) m0 and Re = x0 Ω² / ωd² with ωd = (ωd/ω0) ω0 (eq. 24).
+        """A roller tuned to the blade: m = (m/m0) m0 and Re = x0 Ω² / ωd² with ωd = (ωd/ω) ω (eq. 24).
+
+        ω is `omega_ref` when given, else the blade's `BladeModal.tuning_frequency`: ω0 = √(k0/m0) of the
+        paper's blades, the coupled rotating-frame edgewise frequency of a turbine's consistent reduced model.
 
         Parameters
         ----------
         blade : BladeModal
             The blade; its x0 (from the hub centre) and Ω set the centrifugal restoring acceleration.
         mass_ratio, freq_ratio, mu : float
-            m/m0 (-), ωd/ω0 (-) and the friction coefficient (-).
+            m/m0 (-), ωd/ω (-) and the friction coefficient (-).
+        omega_ref : float, optional
+            The frequency ω (rad/s) that `freq_ratio` refers to; default `BladeModal.tuning_frequency`.
         r : float, optional
             Roller radius (m). A ball defaults to a solid steel ball of mass m (the paper does not state
             r; for m = 26 kg this gives r = 0.092 m and me = 1.44 m).
         """
         check_range("damper.mass_ratio", mass_ratio, 0, 1, lo_open=True)
         check_range("damper.freq_ratio", freq_ratio, 0, lo_open=True)
+        if omega_ref is not None:
+            check_range("damper.omega_ref", omega_ref, 0, lo_open=True, hi_open=True, unit="rad/s")
+        omega = blade.tuning_frequency if omega_ref is None else float(omega_ref)
         m = mass_ratio * blade.m0
-        omega_d = freq_ratio * blade.omega0
+        omega_d = freq_ratio * omega
         Re = blade.x0_hub * blade.Omega**2 / omega_d**2  # eq. (24)
         if Re >= blade.x0_hub:
             raise InputError(
                 f"damper.Re = {Re:g} m from eq. (24) must be < x0 = {blade.x0_hub:g} m; "
-                f"raise freq_ratio above {math.sqrt(blade.Omega**2) / blade.omega0:g}"
+                f"raise freq_ratio above {blade.Omega / omega:g}"
             )
         if r is None:
             if layout != "ball":
                 raise InputError(f"damper.r is required for a {layout} layout")
             r = (3 * m / (4 * math.pi * STEEL_DENSITY)) ** (1 / 3)
         damper = cls.from_layout(layout, m, r, Re + r, mu, alpha=alpha, R0=R0)
-        return replace(damper, notes={"mass_ratio": mass_ratio, "freq_ratio": freq_ratio, "omega_d": omega_d})
+        notes = {"mass_ratio": mass_ratio, "freq_ratio": freq_ratio, "omega_d": omega_d, "omega_ref": omega}
+        return replace(damper, notes=notes)
 
     def omega_d(self, blade: BladeModal) -> float:
         """Small-angle roller frequency √(x0 Ω² / Re) (rad/s, eq. 24), gravity ignored."""

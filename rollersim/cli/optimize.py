@@ -11,7 +11,20 @@ from pathlib import Path
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--preset", default="paper", help="blade parameters: paper (Table 1) or nrel5mw")
+    from rollersim.cli.simulate import add_reduced_option  # noqa: PLC0415
+
+    p.add_argument(
+        "--preset",
+        default=None,
+        help="blade parameters: paper (Table 1, default) or nrel5mw; not with the consistent reduced model",
+    )
+    add_reduced_option(p)
+    p.add_argument(
+        "--f0-part",
+        choices=("total", "aero"),
+        default=None,
+        help="part of the turbine's f0 (turbine loads): 'total' (default) or 'aero' (the aerodynamic part alone)",
+    )
     p.add_argument("--x0-origin", choices=("hub", "root"), default="hub", help="origin of x0")
     p.add_argument("--load", default="synthetic", help="'synthetic' or a CSV (t,f0) / NetCDF load file")
     p.add_argument("--t-end", type=float, default=600.0, help="duration of the synthetic load (s)")
@@ -30,6 +43,20 @@ def _check_load_numbers(args: argparse.Namespace, turbine: bool) -> None:
     V0, I = getattr(args, "V0", None), getattr(args, "I", None)  # noqa: E741  (sweep has neither)
     V0, I = (DEFAULT_V0 if V0 is None else V0), (DEFAULT_I if I is None else I)  # noqa: E741
     check_generated_load("turbine" if turbine else "synthetic", args.dt, args.t_end, seed, V0, I)
+
+
+def _check_reduced(args: argparse.Namespace, turbine: bool) -> None:
+    """`rollersim.cli.simulate.check_reduced_options` for a generated turbine load or a turbine run's file."""
+    from rollersim.cli.simulate import check_reduced_options  # noqa: PLC0415
+    from rollersim.turbine.reduced import is_turbine_loads  # noqa: PLC0415
+
+    check_reduced_options(args, turbine or (args.load != "synthetic" and is_turbine_loads(args.load)))
+
+
+def _print_model(load: dict) -> None:
+    """The reduced model, the f0 part and what freq_ratio refers to (`Problem.describe_model`)."""
+    print(load.get("reduced_model_description", "reduced model: none, the load as it is"))
+    print(f"freq_ratio refers to {load['freq_ratio_reference']}")
 
 
 def _check_synthetic_dt(args: argparse.Namespace) -> None:
@@ -110,7 +137,7 @@ def run_sweep(args: argparse.Namespace) -> int:
     from rollersim.core.progress import Progress  # noqa: PLC0415
     from rollersim.core.validation import InputError, check_int, check_range  # noqa: PLC0415
     from rollersim.optimize import sweep as sw  # noqa: PLC0415  (keeps `rollersim --help` instant)
-    from rollersim.optimize.api import resolve_load  # noqa: PLC0415
+    from rollersim.optimize.api import resolve_reduced  # noqa: PLC0415
     from rollersim.optimize.problem import Problem  # noqa: PLC0415
 
     # Every number first, named as typed; then the load, the problem and the time-step checks of `sw.sweep`.
@@ -125,14 +152,17 @@ def run_sweep(args: argparse.Namespace) -> int:
         # A command cannot reach an in-process (inproc://) cluster: it lives in another process.
         sw.check_scheduler(args.scheduler, "--scheduler", in_process=False)
     _check_load_numbers(args, turbine=args.load == "turbine")
+    _check_reduced(args, args.load == "turbine")
     grid = sw.Grid(**_axes(args, sw.DIMS))
     _check_synthetic_dt(args)
     with nullcontext() if args.no_progress else Progress("turbine loads") as report:
-        load = resolve_load(args.load, args.preset, grid.x0[0], t_end=args.t_end, dt=args.dt,
-                            seed=0 if args.seed is None else args.seed, x0_origin=args.x0_origin,
-                            progress=report)  # fmt: skip
+        load, reduced = resolve_reduced(args.load, args.preset, grid.x0[0], t_end=args.t_end, dt=args.dt,
+                                        seed=0 if args.seed is None else args.seed, x0_origin=args.x0_origin,
+                                        progress=report, reduced_model=args.reduced_model,
+                                        f0_part=args.f0_part)  # fmt: skip
     eps = {} if args.eps is None else {"eps": args.eps}
-    problem = Problem(args.preset, load, friction=args.friction, x0_origin=args.x0_origin, **eps)
+    preset = args.preset if reduced is None else reduced.preset
+    problem = Problem(preset, load, friction=args.friction, x0_origin=args.x0_origin, reduced=reduced, **eps)
     out = Path(args.out)
     store = Path(args.store) if args.store else out.with_name(out.name + ".store")
     # ~40 bytes per cell in sweep.nc, plus the figure.
@@ -143,6 +173,7 @@ def run_sweep(args: argparse.Namespace) -> int:
         ds.to_netcdf(outputs.path("sweep.nc"), engine="scipy")
         sw.plot_fig7(ds, outputs.path("fig7.png"))
     print(f"load: {load.label}; uncontrolled sigma_q = {ds.attrs['sigma_q0']:.4f} m")
+    _print_model(problem.describe_model())
     for mr in grid.mass_ratio:
         for x0 in grid.x0:
             best = sw.grid_optimum(ds, mr, x0)
@@ -191,6 +222,7 @@ def run_optimize(args: argparse.Namespace) -> int:
     else:
         _axes(args, ("freq_ratio", "mu"))
     _check_load_numbers(args, turbine)
+    _check_reduced(args, turbine)
     if not turbine:
         _check_synthetic_dt(args)
     opt = optimize(
@@ -210,12 +242,15 @@ def run_optimize(args: argparse.Namespace) -> int:
         x0_origin=args.x0_origin,
         V0=args.V0,
         I=args.I,
+        reduced_model=args.reduced_model,
+        f0_part=args.f0_part,
     )
     if args.json:
         print(json.dumps(opt.as_json(), allow_nan=False))
         return 0
     load = opt.load
     print(f"optimum by {opt.method} on {load['label']} (sha256 {load['sha256'][:12]})")
+    _print_model(load)
     print(
         f"  omega_d/omega0 = {opt.freq_ratio:.5g}, mu = {opt.mu:.5g}   (m/m0 = {opt.mass_ratio:g}, x0 = {opt.x0:g} m)"
     )

@@ -17,7 +17,7 @@ from rollersim.core.progress import Progress
 _SYNTHETIC_DEFAULTS = {"t_end": 600.0, "dt": 0.01, "seed": 0}
 #: The turbine loads' defaults (the paper's Fig. 11 case, `rollersim.turbine.loads`); --V0, --I and --f0-part are
 #: theirs alone.
-_TURBINE_DEFAULTS = {"t_end": 600.0, "dt": 0.01, "seed": 1, "V0": 15.0, "I": 0.1, "f0_part": "aero"}
+_TURBINE_DEFAULTS = {"t_end": 600.0, "dt": 0.01, "seed": 1, "V0": 15.0, "I": 0.1}
 #: The name of the generated turbine loads, the default of --load.
 TURBINE_LOAD = "turbine"
 
@@ -56,12 +56,61 @@ def check_load_options(args: argparse.Namespace) -> None:
         return
     defaults = _TURBINE_DEFAULTS if args.load == TURBINE_LOAD else _SYNTHETIC_DEFAULTS
     if args.load == "synthetic":
-        names = given(("V0", "I", "f0_part", "turbulence", "shear"))
+        names = given(("V0", "I", "turbulence", "shear"))
         if names:
             raise InputError(f"{verb(names)} only to turbine loads (--load turbine, the default), not --load synthetic")
     for k, v in defaults.items():
         if getattr(args, k, None) is None:
             setattr(args, k, v)
+
+
+def check_reduced_options(args: argparse.Namespace, turbine: bool) -> None:
+    """--reduced-model, --f0-part and --preset of turbine loads (`turbine`: generated, or a turbine run's file).
+
+    Turbine loads default to the consistent reduced model (`rollersim.turbine.reduced`) on the whole f0
+    (`rollersim.turbine.loads.DEFAULT_PART`); its blade is the turbine's own, so --preset applies only to
+    ``--reduced-model paper`` and to other loads, which default to the paper's preset (Table 1). Other loads
+    are taken as they are: --reduced-model and --f0-part are refused there.
+    """
+    from rollersim.blade.params import PRESETS  # noqa: PLC0415
+    from rollersim.core.validation import InputError  # noqa: PLC0415
+
+    if args.preset is not None and args.preset not in PRESETS:
+        raise InputError(f"preset = {args.preset!r}; allowed: {', '.join(PRESETS)}")
+    if turbine:
+        from rollersim.turbine.loads import DEFAULT_PART  # noqa: PLC0415
+        from rollersim.turbine.reduced import DEFAULT_REDUCED_MODEL  # noqa: PLC0415
+
+        if args.reduced_model is None:
+            args.reduced_model = DEFAULT_REDUCED_MODEL
+        if args.f0_part is None:
+            args.f0_part = DEFAULT_PART
+        if args.reduced_model == "consistent" and args.preset is not None:
+            raise InputError(
+                "--preset applies to --reduced-model paper (and to non-turbine loads): the consistent reduced "
+                "model's blade is the turbine's own, at its coupled edgewise mode"
+            )
+    else:
+        names = [f"--{k.replace('_', '-')}" for k in ("reduced_model", "f0_part") if getattr(args, k) is not None]
+        if names:
+            raise InputError(
+                f"{', '.join(names)} appl{'y' if len(names) > 1 else 'ies'} only to turbine loads (--load turbine, "
+                f"or a turbine run's NetCDF file), not --load {args.load}"
+            )
+    if args.preset is None:
+        args.preset = "paper"
+
+
+def add_reduced_option(p: argparse.ArgumentParser) -> None:
+    """--reduced-model (`rollersim.turbine.reduced.REDUCED_MODELS`) of simulate, sweep and optimize."""
+    p.add_argument(
+        "--reduced-model",
+        choices=("consistent", "paper"),
+        default=None,
+        help="turbine loads' reduced model: 'consistent' (default: the turbine's blade at its coupled edgewise "
+        "mode, aerodynamic damping in the loop, asymmetric excitation; freq-ratio against the coupled "
+        "rotating-frame edgewise frequency) or 'paper' (the paper's open loop: --preset on blade 1's recorded f0)",
+    )
 
 
 def check_wind_file(path, given: list[str]) -> None:
@@ -161,10 +210,12 @@ def add_load_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, help="seed of a generated load (default 1 turbine, 0 synthetic)")
     p.add_argument(
         "--f0-part",
-        choices=("aero", "total"),
-        help="part of the turbine's f0: 'aero' (default: the aerodynamic modal load, the paper's reading) or "
-        "'total' (with the blade's gravity and the inertial coupling)",
+        choices=("total", "aero"),
+        help="part of the turbine's f0 (generated or a turbine run's file): 'total' (default: every term the "
+        "2-DOF model lacks, the blade's gravity and the inertial coupling included) or 'aero' (the aerodynamic "
+        "modal load alone, the paper's reading)",
     )
+    add_reduced_option(p)
 
 
 def _check_options(args: argparse.Namespace) -> None:
@@ -174,6 +225,9 @@ def _check_options(args: argparse.Namespace) -> None:
     if args.eps is not None and args.friction != "smooth":
         raise InputError("--eps applies only to --friction smooth (sign friction has no smoothing rate)")
     check_load_options(args)
+    from rollersim.turbine.reduced import is_turbine_loads  # noqa: PLC0415
+
+    check_reduced_options(args, args.load == TURBINE_LOAD or (args.load != "synthetic" and is_turbine_loads(args.load)))
     check_design(args)
     if args.r is not None:
         check_range("--r", args.r, 0, lo_open=True, hi_open=True, unit="m")
@@ -210,7 +264,20 @@ def run(args: argparse.Namespace) -> int:
 
     _check_options(args)
     spec = turbine_load_spec(args) if args.load == TURBINE_LOAD else None  # checked before any work
-    blade = params.preset(args.preset, x0=args.x0, x0_origin=args.x0_origin)
+    reduced = None
+    if args.reduced_model is not None and spec is None:  # a turbine run's file: its reduced model now
+        from rollersim.turbine.reduced import reduced_inputs  # noqa: PLC0415
+
+        reduced = reduced_inputs(args.load, model=args.reduced_model, part=args.f0_part, preset=args.preset)
+    if args.reduced_model == "consistent" and spec is not None:
+        from rollersim.turbine.reduced import consistent_blade  # noqa: PLC0415
+
+        # The turbine's blade at its coupled mode needs the operating point only, not the load: checked first.
+        blade = consistent_blade(spec.V0, x0=args.x0, x0_origin=args.x0_origin)
+    elif reduced is not None:
+        blade = reduced.blade(args.x0, args.x0_origin)
+    else:
+        blade = params.preset(args.preset, x0=args.x0, x0_origin=args.x0_origin)
     damper = params.RollerDamper.from_tuning(
         blade, args.mass_ratio, args.freq_ratio, args.mu, layout=args.layout, r=args.r
     )
@@ -232,10 +299,20 @@ def run(args: argparse.Namespace) -> int:
             )
             load = synthetic_load(args.t_end, args.dt, omega0=blade.omega0, Omega=blade.Omega, seed=args.seed)
         elif spec is not None:
-            from rollersim.turbine.loads import turbine_load  # noqa: PLC0415
+            from rollersim.turbine.reduced import turbine_reduced  # noqa: PLC0415
 
             with Progress("turbine loads") as report:
-                load = turbine_load(spec, part=args.f0_part, progress=report)
+                reduced = turbine_reduced(
+                    spec, model=args.reduced_model, part=args.f0_part, preset=args.preset, progress=report
+                )
+            load = reduced.excitation
+            # The run's own blade (its rotor speed and modes), which f0 is defined against (F0_DEFINITION).
+            blade = reduced.blade(args.x0, args.x0_origin)
+            damper = params.RollerDamper.from_tuning(
+                blade, args.mass_ratio, args.freq_ratio, args.mu, layout=args.layout, r=args.r
+            )
+        elif reduced is not None:
+            load = reduced.excitation
         else:
             load = read_load(args.load)
             try:  # simulate checks it too, but its message cannot name the file
@@ -245,13 +322,16 @@ def run(args: argparse.Namespace) -> int:
         dt = args.dt if args.load in ("synthetic", TURBINE_LOAD) else None
         # NetCDF: t, f0 and the states of both runs (10 float64 a sample); CSV text holds ~2.5x as many bytes.
         out.require(8 * 10 * load.f0.size * (3.5 if args.csv else 1))
+        # A turbine run's reduced model starts where the turbine's blade 1 is (`ReducedInputs.initial`).
+        initial = (None, None) if reduced is None else (reduced.initial_state(False), reduced.initial_state(True))
         with Progress("uncontrolled") as uncontrolled, Progress("controlled") as controlled:
             runs = [
-                simulate(blade, None, load, dt=dt, progress=uncontrolled, backend=args.backend),
+                simulate(blade, None, load, dt=dt, initial=initial[0], progress=uncontrolled, backend=args.backend),
                 simulate(
                     blade,
                     damper,
                     load,
+                    initial=initial[1],
                     dt=dt,
                     friction=args.friction,
                     eps=args.eps,
@@ -261,8 +341,11 @@ def run(args: argparse.Namespace) -> int:
                 ),
             ]
         eta = analysis.reduction_ratio(runs[1], runs[0])
+        described = {"freq_ratio": args.freq_ratio, "freq_ratio_reference": blade.tuning_reference}
+        described |= reduced.attrs() if reduced is not None else {"reduced_model": "none (the load as it is)"}
         for run in runs:
             ds = run.to_xarray()
+            ds.attrs |= described
             ds.to_netcdf(out.path(f"{run.label}.nc"), engine="scipy")
             if args.csv:
                 ds.to_dataframe().to_csv(out.path(f"{run.label}.csv"))
@@ -273,7 +356,12 @@ def run(args: argparse.Namespace) -> int:
         f"damper: m = {damper.m:.4g} kg, me = {damper.me:.4g} kg, Re = {damper.Re:.4f} m, mu = {damper.mu:g}, "
         f"omega_d = {damper.omega_d(blade):.4f} rad/s"
     )
+    print(f"tuning: omega_d = {args.freq_ratio:g} x {blade.tuning_reference} (freq_ratio refers to it)")
     print(f"load: {load.label}")
+    if reduced is not None:
+        print(reduced.describe())
+    else:
+        print("reduced model: none, the load as it is (not a turbine run's loads: no f0 part to choose)")
     for run in runs:
         s = run.stats()
         line = f"{run.label:>12}: q mean {s['mean']:.4f} m, std {s['std']:.4f} m, max {s['max']:.4f} m"
@@ -282,6 +370,14 @@ def run(args: argparse.Namespace) -> int:
         print(line + f"  [{run.backend}]")
     print(f"roller rotations: {runs[1].rotations} (passages of theta over the top of the track, as sweeps count)")
     print(f"reduction ratio eta (eq. 25) = {100 * eta:.2f} %")
+    if reduced is not None:
+        from rollersim.turbine.reduced import EDGE_BAND_HZ, band_std  # noqa: PLC0415
+
+        edge = [band_std(r.q, load.dt, EDGE_BAND_HZ) for r in runs]
+        print(
+            f"edgewise band ({EDGE_BAND_HZ[0]:g}-{EDGE_BAND_HZ[1]:g} Hz): std {edge[0]:.4f} m -> {edge[1]:.4f} m, "
+            f"reduction {100 * (1 - edge[1] / edge[0]):.2f} %"
+        )
     written = [f"{r.label}.{ext}" for r in runs for ext in (("nc", "csv") if args.csv else ("nc",))]
     print(f"wrote {', '.join(str(target / f) for f in [*written, 'response.png'])}")
     return 0
@@ -290,9 +386,19 @@ def run(args: argparse.Namespace) -> int:
 def register(subparsers) -> None:
     """Add the command to `subparsers`."""
     s = subparsers.add_parser("simulate", help="blade with and without the roller damper over a load record")
-    s.add_argument("--preset", default="paper", help="blade parameters: paper (Table 1) or nrel5mw")
+    s.add_argument(
+        "--preset",
+        default=None,
+        help="blade parameters: paper (Table 1, default) or nrel5mw; not with the consistent reduced model",
+    )
     s.add_argument("--mass-ratio", type=float, default=0.02, help="m/m0 (-)")
-    s.add_argument("--freq-ratio", type=float, default=0.952, help="omega_d/omega0 (-)")
+    s.add_argument(
+        "--freq-ratio",
+        type=float,
+        default=0.952,
+        help="omega_d over the blade's reference frequency (-): omega0 of a preset, the coupled rotating-frame "
+        "edgewise frequency with the consistent reduced model",
+    )
     s.add_argument("--mu", type=float, default=0.031, help="rolling-friction coefficient (-)")
     s.add_argument("--x0", type=float, default=45.0, help="damper position (m)")
     s.add_argument("--x0-origin", choices=("hub", "root"), default="hub", help="origin of x0")

@@ -68,18 +68,62 @@ def resolve_load(
     V0: float | None = None,
     I: float | None = None,  # noqa: E741  (the paper's and the CLI's name of the intensity)
     progress: Callable[[int, int], None] | None = None,
+    reduced_model: str | None = None,
+    f0_part: str | None = None,
 ) -> LoadRecord:
     """A LoadRecord from ``"synthetic"`` (seeded, for the preset's blade), ``"turbine"``, a file, or a record.
 
-    ``"turbine"``: blade 1's edgewise modal load of the 13-DOF turbine in turbulence at `V0` (m/s, default 15)
-    and intensity `I` (-, default 0.1), `seed`, `t_end` s at `dt` s, from the cache of
-    `rollersim.turbine.loads.turbine_load` (generated on the first call, which `progress` reports), its
-    aerodynamic part (`rollersim.turbine.loads.DEFAULT_PART`).
+    The record of `resolve_reduced` (whose reduced model, for turbine loads, also sets the blade).
     """
+    return resolve_reduced(
+        load,
+        preset,
+        x0,
+        t_end=t_end,
+        dt=dt,
+        seed=seed,
+        x0_origin=x0_origin,
+        V0=V0,
+        I=I,
+        progress=progress,
+        reduced_model=reduced_model,
+        f0_part=f0_part,
+    )[0]
+
+
+def resolve_reduced(
+    load: LoadRecord | str | os.PathLike,
+    preset: str,
+    x0: float,
+    *,
+    t_end: float = 600.0,
+    dt: float = 0.01,
+    seed: int = 0,
+    x0_origin: str = "hub",
+    V0: float | None = None,
+    I: float | None = None,  # noqa: E741
+    progress: Callable[[int, int], None] | None = None,
+    reduced_model: str | None = None,
+    f0_part: str | None = None,
+):
+    """The load and, for turbine loads, their reduced model (`rollersim.turbine.reduced.ReducedInputs`).
+
+    ``"turbine"``: blade 1 of the 13-DOF turbine in turbulence at `V0` (m/s, default 15) and intensity `I` (-,
+    default 0.1), `seed`, `t_end` s at `dt` s, from the cache (generated on the first call, which `progress`
+    reports). A loads NetCDF file of a turbine run (`rollersim loads`, `rollersim turbine`) likewise. Their
+    reduced model is `reduced_model` (default ``"consistent"``, `rollersim.turbine.reduced`), on `f0_part` of
+    f0 (default `rollersim.turbine.loads.DEFAULT_PART`, the whole f0). ``"synthetic"``, a CSV or another NetCDF
+    file, or a record: the record as it is, and None (the preset's blade).
+    """
+    from rollersim.turbine import reduced as rd  # noqa: PLC0415  (CasADi turbine only when asked)
+
     if isinstance(load, LoadRecord):
-        return load
+        if reduced_model is not None or f0_part is not None:
+            raise InputError("reduced_model and f0_part apply only to turbine loads, not to a LoadRecord")
+        return load, None
+    model = rd.DEFAULT_REDUCED_MODEL if reduced_model is None else reduced_model
     if str(load) == "turbine":
-        from rollersim.turbine import loads as turbine_loads  # noqa: PLC0415  (CasADi turbine only when asked)
+        from rollersim.turbine import loads as turbine_loads  # noqa: PLC0415
 
         spec = turbine_loads.LoadSpec(
             V0=turbine_loads.DEFAULT_V0 if V0 is None else V0,
@@ -88,18 +132,27 @@ def resolve_load(
             t=t_end,
             dt=dt,
         )
-        return turbine_loads.turbine_load(spec, progress=progress)
+        inputs = rd.turbine_reduced(spec, model=model, part=f0_part, preset=preset, progress=progress)
+        return inputs.excitation, inputs
     if V0 is not None or I is not None:
         raise InputError(f"V0 and I apply only to load = 'turbine'; got load = {str(load)!r}")
+    if str(load) != "synthetic" and rd.is_turbine_loads(load):
+        inputs = rd.reduced_inputs(load, model=model, part=f0_part, preset=preset)
+        return inputs.excitation, inputs
+    if reduced_model is not None or f0_part is not None:
+        raise InputError(
+            f"--reduced-model and --f0-part apply only to turbine loads (generated, or a turbine run's NetCDF "
+            f"file), not to --load {load}"
+        )
     blade = make_preset(preset, x0=x0, x0_origin=x0_origin)
     if str(load) == "synthetic":
-        return synthetic_load(t_end, dt, omega0=blade.omega0, Omega=blade.Omega, seed=seed)
+        return synthetic_load(t_end, dt, omega0=blade.omega0, Omega=blade.Omega, seed=seed), None
     record = read_load(load)
     try:  # `Problem` checks it too, but its message cannot name the file
         check_load(blade, record)
     except InputError as exc:
         raise InputError(f"{load}: {exc}") from None
-    return record
+    return record, None
 
 
 def optimize(
@@ -123,6 +176,8 @@ def optimize(
     I: float | None = None,  # noqa: E741
     workers: int | None = None,
     progress: bool = False,
+    reduced_model: str | None = None,
+    f0_part: str | None = None,
 ) -> ipopt.Optimum:
     """Maximise the reduction ratio η (eq. 25) over the damper's tuning.
 
@@ -156,6 +211,11 @@ def optimize(
     progress : bool
         Report the long parts on stderr (`rollersim.core.progress.Progress`): the generation of a turbine
         load that is not cached yet, and the grid method's sweep.
+    reduced_model : {"consistent", "paper"}, optional
+        Turbine loads only: the reduced model (`rollersim.turbine.reduced`; default ``"consistent"``, whose
+        blade is the turbine's and whose ωd/ω refers to the coupled rotating-frame edgewise frequency).
+    f0_part : {"total", "aero"}, optional
+        Turbine loads only: the part of f0 (default `rollersim.turbine.loads.DEFAULT_PART`).
 
     Returns
     -------
@@ -176,10 +236,21 @@ def optimize(
             check_range("theta_max", theta_max, 0, lo_open=True, unit="rad")
         grid = Grid((mass_ratio,), (x0,), parse_axis("freq_ratio", freq_ratio), parse_axis("mu", mu))
     with Progress("turbine loads") if progress else nullcontext() as report:
-        record = resolve_load(
-            load, preset, x0, t_end=t_end, dt=dt, seed=seed, x0_origin=x0_origin, V0=V0, I=I, progress=report
+        record, reduced = resolve_reduced(
+            load,
+            preset,
+            x0,
+            t_end=t_end,
+            dt=dt,
+            seed=seed,
+            x0_origin=x0_origin,
+            V0=V0,
+            I=I,
+            progress=report,
+            reduced_model=reduced_model,
+            f0_part=f0_part,
         )
-    problem = Problem(preset, record, x0_origin=x0_origin)
+    problem = Problem(preset if reduced is None else reduced.preset, record, x0_origin=x0_origin, reduced=reduced)
     if method == "ipopt":
         return ipopt.optimize_problem(
             problem, mass_ratio, x0, free=tuple(free), bounds=bounds, theta_max=theta_max, n_starts=n_starts

@@ -57,6 +57,9 @@ class Problem:
         ε of tanh(θ̇/ε) (rad/s); ignored by the sign variant (the model still takes it as a parameter).
     x0_origin : {"hub", "root"}
         Origin of x0.
+    reduced : rollersim.turbine.reduced.ReducedInputs, optional
+        The reduced model of a turbine load: its ``blade(x0, x0_origin)`` replaces the preset's (the consistent
+        model's blade is the turbine's at its coupled edgewise mode, tuned against its rotating-frame frequency).
     """
 
     preset: str
@@ -64,6 +67,7 @@ class Problem:
     friction: str = "sign"
     eps: float = 1e-3
     x0_origin: params.Origin = "hub"
+    reduced: object | None = None
     _blades: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
@@ -99,9 +103,12 @@ class Problem:
         return self.load.dt
 
     def blade(self, x0: float) -> params.BladeModal:
-        """The preset's blade with the damper at x0 (m), cached."""
+        """The preset's (or the reduced model's) blade with the damper at x0 (m), cached."""
         if x0 not in self._blades:
-            self._blades[x0] = params.preset(self.preset, x0=x0, x0_origin=self.x0_origin)
+            if self.reduced is not None:
+                self._blades[x0] = self.reduced.blade(x0, self.x0_origin)
+            else:
+                self._blades[x0] = params.preset(self.preset, x0=x0, x0_origin=self.x0_origin)
         return self._blades[x0]
 
     def values(self, freq_ratio: float, mu: float, x0: float, mass_ratio: float, eps: float | None = None) -> dict:
@@ -119,8 +126,15 @@ class Problem:
         return np.array([v[n] for n in self.model.param_names])
 
     def omega_d(self, freq_ratio: float, x0: float) -> float:
-        """ωd = (ωd/ω0) ω0 (rad/s, eq. 24)."""
-        return freq_ratio * self.blade(float(x0)).omega0
+        """ωd = (ωd/ω) ω (rad/s, eq. 24), ω the blade's `tuning_frequency` (ω0 of the paper's blades)."""
+        return freq_ratio * self.blade(float(x0)).tuning_frequency
+
+    def describe_model(self) -> dict:
+        """The reduced model, the f0 part and the frequency ωd/ω refers to, as NetCDF attributes and for summaries."""
+        out = {"freq_ratio_reference": self.blade(45.0).tuning_reference}
+        if self.reduced is not None:
+            out |= self.reduced.attrs()
+        return out
 
     def Re(self, freq_ratio: float, x0: float) -> float:  # noqa: N802  (the paper's symbol)
         """Equivalent pendulum length x0 Ω²/ωd² (m, eq. 24)."""
@@ -144,5 +158,6 @@ class Problem:
         return sigma
 
     def describe_load(self) -> dict:
-        """The load's description and hash, for outputs."""
-        return {"label": self.load.label, "sha256": load_sha256(self.load), "synthetic": bool(self.load.synthetic)}
+        """The load's description and hash, with the reduced model and the tuning reference (`describe_model`)."""
+        out = {"label": self.load.label, "sha256": load_sha256(self.load), "synthetic": bool(self.load.synthetic)}
+        return out | self.describe_model()

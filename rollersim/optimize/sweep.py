@@ -374,7 +374,7 @@ def identity(problem: Problem, grid: Grid) -> dict:
         "kernel": kernel_identity(problem),
         "load": problem.describe_load() | {"t0": float(load.t[0]), "dt": problem.dt, "n_samples": int(load.t.size)},
         "grid": grid.as_dict(),
-        "blade": {"preset": problem.preset, "x0_origin": problem.x0_origin},
+        "blade": {"preset": problem.preset, "x0_origin": problem.x0_origin} | problem.describe_model(),
         "friction": {"law": problem.friction, "eps": problem.eps},
         "task_cases": TASK_CASES,
     }
@@ -746,6 +746,7 @@ def _dataset(problem: Problem, grid: Grid, res: dict[str, np.ndarray], ident: di
         "t_end": float(problem.load.t[-1] - problem.load.t[0]),
         "sigma_q0": sigma0,
         "backend": ident["kernel"]["backend"],
+        **problem.describe_model(),
     }
     return xr.Dataset(data, coords=coords, attrs=attrs)
 

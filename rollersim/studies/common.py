@@ -27,7 +27,6 @@ import numpy as np
 
 from rollersim.core.progress import Progress
 from rollersim.core.validation import InputError
-from rollersim.turbine.loads import DEFAULT_PART
 
 #: The two blade presets the studies run on (`rollersim.blade.params.PRESETS`).
 PRESETS = ("paper", "nrel5mw")
@@ -41,8 +40,10 @@ MASS_RATIO = 0.02
 V0, I = 15.0, 0.1  # noqa: E741  (the paper's name of the intensity)
 #: The turbulence seed of the headline cases (the paper's one realisation stands against ours).
 SEED = 1
-#: Which part of the turbine's f0 the studies use: ``"aero"`` (f0aero_1), as `simulate` and `optimize` do.
-LOAD_PART = DEFAULT_PART
+#: Which part of the turbine's f0 the studies use: ``"aero"`` (f0aero_1), the paper's reading of its f0, with the
+#: paper's open-loop procedure (`rollersim.turbine.reduced`, ``"paper"``); `simulate`, `sweep` and `optimize`
+#: default to the whole f0 on the consistent reduced model instead (`rollersim.turbine.loads.DEFAULT_PART`).
+LOAD_PART = "aero"
 LOAD_PART_WHY = (
     "The paper does not say which terms its f0 holds (notes §9). Its figures do: σq,0 = 0.1684 m with a mean of "
     "0.225 m and a 'low peak' at Ω leaves room for a 1P amplitude of at most 0.24 m, but the blade's own gravity "

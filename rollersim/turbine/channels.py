@@ -47,7 +47,8 @@ OpenFAST definitions followed (ElastoDyn, ServoDyn, AeroDyn output lists; OpenFA
 
 The project's own channels: every state of the model by its manifest name (``qf1`` … ``q13_dot``, with
 dampers ``theta1..3``), and the edgewise modal loads ``f0_1..3`` (N) defined in `F0_DEFINITION`, ``f0``
-(= ``f0_1``, the name `rollersim simulate --load` reads), and their aerodynamic part ``f0aero_1..3`` (N).
+(= ``f0_1``, the name `rollersim simulate --load` reads), and their aerodynamic part ``f0aero_1..3`` (N); the
+consistent reduced model's excitation built from them is defined in `EXCITATION_DEFINITION`.
 """
 
 from __future__ import annotations
@@ -79,6 +80,24 @@ with a roller, the roller's reaction and gravity of eqs. 21-22), which are subtr
 f0_j to the 2-DOF model counts each term once. f0aero_j is the aerodynamic part alone (the virtual work of
 the BEM loads on q_e,j, notes section 6.4). Known limit (notes section 9, item 2): a record taken without a
 damper carries the aerodynamic damping of the undamped blade's motion, open loop."""
+
+EXCITATION_DEFINITION = """\
+f_exc,j (N), the excitation of blade j's edgewise mode that the consistent reduced model of rollersim
+(`rollersim.turbine.reduced`, the default for turbine loads) takes: f0 of F0_DEFINITION (its part "total" or
+"aero") with the motion-dependent force of the coupled edgewise mode put back, then its collective part removed:
+
+    f_exc,j = f0_j + c_a q_e,j_dot + k_a q_e,j,      f_exc = f_exc,1 - (f_exc,1 + f_exc,2 + f_exc,3)/3,
+
+with c_a = c_coupled - c0, k_a = k_coupled - k0 the coupled edgewise mode's damping and stiffness beyond the
+2-DOF model's structural c0 = ce, k0 = ke + Omega0^2 Ge1 (F0_DEFINITION): c_coupled = 2 zeta_rot m0 omega_n,
+k_coupled = m0 (omega_n^2 + Omega0^2), from the edgewise whirls of the aeroelastic linearisation of the operating
+point (MBC3, Bir 2008; `rollersim.turbine.aeroelastic.linearize`) in the rotating frame, omega_n their natural
+frequency and zeta_rot their damping ratio there. Since the 2-DOF model of the blade is then run with c_coupled,
+k_coupled, the linearised motion-dependent force (aerodynamic damping and stiffness of the blade's own motion and
+the coupling to the rest of the turbine) acts in the loop on the reduced model's own motion instead of being
+frozen, open loop, into the load. The collective part of the three blades' loads drives the collective edge
+mode, coupled to the drivetrain (1.67 Hz at 15 m/s), not the asymmetric whirls near 1.1 Hz a blade's roller
+is tuned to; the blade's gravity, 1P with 120 deg between the blades, has no collective part and stays."""
 
 
 @dataclass(frozen=True)

@@ -163,29 +163,39 @@ class LoadSpec:
 
     def key(self) -> str:
         """sha256 (hex) of everything the load depends on (module docstring)."""
-        import casadi as ca  # noqa: PLC0415
-
-        from rollersim.core.artefacts import load_model  # noqa: PLC0415
-
-        pkg = Path(__file__).resolve().parents[1]
-        files = sorted((pkg / "data").glob("*.csv"))
-        # The turbine model and its inputs: the structure (blade modes), the wind, the load format, the kernel.
-        for room in ("turbine", "wind", "blade", "loads", "kernel"):
-            files += sorted((pkg / room).glob("*.py"))
-        files += [pkg / "core" / "artefacts.py"]
         h = hashlib.sha256()
         record = {
             "format": FORMAT_VERSION,
             "spec": asdict(self),
             "field": self.field().attrs() if self.wind_file is None else _file_sha256(self.wind_file),
-            "model_seal": load_model("turbine13").manifest["manifest_sha256"],
-            "casadi": ca.__version__,
         }
         h.update(json.dumps(record, sort_keys=True, default=str).encode())
-        for f in files:
-            h.update(f"\0{f.relative_to(pkg)}\0".encode())
-            h.update(f.read_bytes())
+        h.update(source_digest().encode())
         return h.hexdigest()
+
+
+def source_digest() -> str:
+    """sha256 (hex) of what every turbine result depends on besides its inputs (module docstring).
+
+    The turbine model's manifest seal, the CasADi version, the shipped data files and the source of the
+    turbine model and its inputs: the structure (blade modes), the wind, the load format, the kernel.
+    """
+    import casadi as ca  # noqa: PLC0415
+
+    from rollersim.core.artefacts import load_model  # noqa: PLC0415
+
+    pkg = Path(__file__).resolve().parents[1]
+    files = sorted((pkg / "data").glob("*.csv"))
+    for room in ("turbine", "wind", "blade", "loads", "kernel"):
+        files += sorted((pkg / room).glob("*.py"))
+    files += [pkg / "core" / "artefacts.py"]
+    h = hashlib.sha256()
+    record = {"model_seal": load_model("turbine13").manifest["manifest_sha256"], "casadi": ca.__version__}
+    h.update(json.dumps(record, sort_keys=True).encode())
+    for f in files:
+        h.update(f"\0{f.relative_to(pkg)}\0".encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
 
 
 def _file_sha256(path) -> str:
@@ -374,9 +384,12 @@ def cached_loads(spec: LoadSpec, *, progress: Callable[[int, int], None] | None 
 
 #: The parts of blade 1's edgewise modal load a study may take: the whole f0 or its aerodynamic part.
 PARTS = {"total": "f0", "aero": "f0aero_1"}
-#: The part `simulate`, `optimize` and the paper's studies take: the aerodynamic one, the paper's reading of
-#: its f0 (`rollersim.studies.common.LOAD_PART_WHY`).
-DEFAULT_PART = "aero"
+#: The part every path takes unless told otherwise (issue 17): a loads file's ``f0`` variable, `turbine_load`,
+#: ``TurbineResult.f0``, ``rollersim simulate``/``sweep``/``optimize`` (with or without ``--load FILE``). The
+#: whole f0 with the consistent reduced model (`rollersim.turbine.reduced`) reproduces the turbine's edgewise
+#: motion of blade 1; the aerodynamic part alone misses the blade's gravity and the inertial coupling. The
+#: paper's studies take the aerodynamic part explicitly (`rollersim.studies.common.LOAD_PART`).
+DEFAULT_PART = "total"
 
 
 def turbine_load(spec: LoadSpec, *, part: str = DEFAULT_PART, progress: Callable[[int, int], None] | None = None):

@@ -75,7 +75,7 @@ def test_second_call_reuses_the_cached_file_and_a_changed_argument_regenerates(c
 def test_the_aero_part_is_f0aero_1_of_the_same_cached_run(counted_loads):
     spec = wl.LoadSpec(**SHORT)
     path = wl.cached_loads(spec)
-    aero, total = wl.turbine_load(spec), wl.turbine_load(spec, part="total")
+    aero, total = wl.turbine_load(spec, part="aero"), wl.turbine_load(spec)  # the whole f0 is the default
     assert len(counted_loads) == 1  # both parts come from one run
     with xr.open_dataset(path, engine="scipy", decode_times=False) as ds:
         np.testing.assert_array_equal(aero.f0, ds["f0aero_1"].values)

@@ -1,0 +1,90 @@
+"""The consistent reduced model against turbine13, its blade at the coupled mode, and one f0 default everywhere."""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from rollersim.blade import params
+from rollersim.cli.app import main
+from rollersim.loads.format import read_load
+from rollersim.turbine import loads as wl
+from rollersim.turbine import reduced as rd
+
+FULL = os.environ.get("ROLLERSIM_FULL") == "1"
+# ROLLERSIM_FULL=1: issue 17's acceptance, three 600-s seeds at the default linearisation, 5 % on both bands.
+# CI: 30 s of seed 1 after the default 30-s start-up, linearised at 2 azimuths after 5 s of settling (the
+# whirls' rotating-frame figures change by 2e-3 relative against the default linearisation, measured). On
+# 30 s the edgewise band holds some 30 cycles, and what the reduced model leaves out (the collective part of
+# the loads, a random share of so few cycles) moves its σ ratio by up to ±15 % from record to record
+# (0.90, 0.95, 1.14 measured on three short records; 0.98, 1.00, 1.01 on the three 600-s seeds): 15 % there.
+CASES = [{"seed": s, "t": 600.0} for s in (1, 2, 3)] if FULL else [{"seed": 1, "t": 30.0}]
+LIN = {} if FULL else {"n_azimuth": 2, "t_settle": 5.0}
+EDGE_TOLERANCE = 0.05 if FULL else 0.15
+
+
+@pytest.fixture
+def edge(monkeypatch):
+    """A fixed coupled mode (the 15-m/s linearisation's figures) instead of the linearisation: f0 paths only."""
+    fixed = rd.CoupledEdge(
+        wind_speed=15.0, rotor_speed=1.26711, frequency=6.9018, damping_ratio=0.0100, n_azimuth=12,
+        m0=1419.67, c0=95.10, k0=69866.0,
+    )  # fmt: skip
+    monkeypatch.setattr(rd, "coupled_edge", lambda V0, **kw: fixed)
+    return fixed
+
+
+def test_the_consistent_blade_has_the_coupled_modes_frequency_and_damping_in_the_rotating_frame(edge):
+    blade = rd.consistent_blade(15.0, x0=45.0)
+    # eq. (21) without a roller: m0 q̈ + c0 q̇ + (k0 − m0 Ω²) q, its rotating-frame natural frequency and damping.
+    wn = math.sqrt((blade.k0 - blade.m0 * blade.Omega**2) / blade.m0)
+    assert wn == pytest.approx(edge.natural_frequency, rel=1e-12)
+    assert blade.c0 / (2 * blade.m0 * wn) == pytest.approx(edge.damping_ratio, rel=1e-12)
+    # The tuning refers to the coupled rotating-frame frequency, and every output says so.
+    damper = params.RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031)
+    assert damper.omega_d(blade) == pytest.approx(0.952 * edge.frequency, rel=1e-12)
+    assert "coupled edgewise frequency in the rotating frame" in blade.tuning_reference
+
+
+@pytest.mark.parametrize(
+    "argv", [["simulate"], ["sweep", "--load", "turbine"], ["optimize", "--load", "turbine"]], ids=lambda a: a[0]
+)
+def test_every_command_defaults_to_the_same_f0_part_and_reduced_model(argv):
+    from rollersim.cli import app  # noqa: PLC0415
+    from rollersim.cli.simulate import check_load_options, check_reduced_options  # noqa: PLC0415
+
+    args = app._parser().parse_args(argv)
+    if argv[0] == "simulate":
+        check_load_options(args)  # --load defaults to the turbine loads there
+    check_reduced_options(args, turbine=True)
+    assert (args.f0_part, args.reduced_model, args.preset) == (wl.DEFAULT_PART, rd.DEFAULT_REDUCED_MODEL, "paper")
+
+
+def test_every_f0_path_agrees_on_its_default(counted_loads, edge, tmp_path, capsys):
+    spec = wl.LoadSpec(t=2.0, t_settle=1.0)
+    path = wl.cached_loads(spec)
+    with xr.open_dataset(path, engine="scipy", decode_times=False) as ds:
+        f0 = {part: ds[rd.PART_VARIABLES[part].format(j=1)].values for part in wl.PARTS}
+    assert wl.DEFAULT_PART == "total"
+    # The file's variable, the cached-load API, the paper procedure's record and a run's f0: the whole f0.
+    np.testing.assert_array_equal(read_load(path).f0, f0[wl.DEFAULT_PART])
+    np.testing.assert_array_equal(wl.turbine_load(spec).f0, f0[wl.DEFAULT_PART])
+    np.testing.assert_array_equal(rd.reduced_inputs(path, model="paper").excitation.f0, f0[wl.DEFAULT_PART])
+    assert rd.reduced_inputs(path).part == wl.DEFAULT_PART
+    # The command on the file prints the default model and part and what freq_ratio refers to, and records them.
+    assert main(["simulate", "--load", str(path), "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"reduced model 'consistent'.*f0 part 'total'", out)
+    assert "freq_ratio refers to" in out
+    with xr.open_dataset(tmp_path / "o" / "controlled.nc", engine="scipy") as ds:
+        assert (ds.attrs["reduced_model"], ds.attrs["f0_part"]) == (rd.DEFAULT_REDUCED_MODEL, wl.DEFAULT_PART)
+        assert "coupled edgewise frequency" in ds.attrs["freq_ratio_reference"]
+    # A file's aerodynamic part and the paper's procedure are taken when asked for.
+    argv = ["simulate", "--load", str(path), "--f0-part", "aero", "--reduced-model", "paper"]
+    assert main([*argv, "--out", str(tmp_path / "aero")]) == 0
+    assert re.search(r"reduced model 'paper'.*f0 part 'aero'", capsys.readouterr().out)
