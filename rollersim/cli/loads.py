@@ -37,6 +37,11 @@ def run(args: argparse.Namespace) -> int:
         for name in ("RotSpeed", "BldPitch1", "qe1", "f0_1", "f0_2", "f0_3"):
             v = ds[name].values
             print(f"  {name:>9} [{ds[name].attrs['units']}]: mean {v.mean():.5g}, std {v.std():.4g}, max {v.max():.5g}")
+        print(
+            "  f0 part: variable f0 = f0_1 is the whole f0 (the default of every path; f0aero_1..3 the aerodynamic "
+            "part, --f0-part aero); simulate/sweep/optimize --load on this file default to the consistent "
+            "reduced model (--reduced-model consistent)"
+        )
         print(f"wrote {args.out} ({ds.sizes['t']} samples, t = {float(ds.t[0]):g} … {float(ds.t[-1]):g} s)")
     return 0
 

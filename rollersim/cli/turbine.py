@@ -148,12 +148,29 @@ def _wind(args: argparse.Namespace, deck, structure, aero):
 
 
 def _damper(args: argparse.Namespace):
+    """The rollers of --damper and the blade they are tuned to (None, None without --damper).
+
+    --freq-ratio is taken against the coupled edgewise frequency in the rotating frame at the run's mean wind
+    speed (`rollersim.turbine.reduced.consistent_blade`: the mode the roller sees); with --deck, whose
+    structure the linearisation does not take, against ω0 of the NREL 5 MW blade (the nrel5mw preset).
+    """
     if not args.damper:
-        return None
+        return None, None
     from rollersim.blade import params  # noqa: PLC0415
 
-    blade = params.preset("nrel5mw", x0=args.x0, x0_origin="hub")
-    return params.RollerDamper.from_tuning(blade, args.mass_ratio, args.freq_ratio, args.mu)
+    if args.deck is None:
+        from rollersim.turbine.reduced import consistent_blade  # noqa: PLC0415
+
+        if args.wind in (None, "steady", "turbulent"):
+            V0 = V0_DEFAULT if args.V0 is None else args.V0
+        else:
+            from rollersim.wind.turbsim import read_bts  # noqa: PLC0415
+
+            V0 = read_bts(args.wind).u_hub
+        blade = consistent_blade(V0, x0=args.x0)
+    else:
+        blade = params.preset("nrel5mw", x0=args.x0, x0_origin="hub")
+    return params.RollerDamper.from_tuning(blade, args.mass_ratio, args.freq_ratio, args.mu), blade
 
 
 def _turbine(args: argparse.Namespace) -> int:
@@ -170,7 +187,7 @@ def _turbine(args: argparse.Namespace) -> int:
     args.t = T_DEFAULT if args.t is None else args.t
     args.dt = DT_DEFAULT if args.dt is None else args.dt
     wind = _wind(args, deck, structure, aero)
-    damper = _damper(args)
+    damper, tuned_to = _damper(args)
     n_samples = args.t / (args.dt_out or args.dt) + 1
     with (
         output_file(args.out, expected_bytes=int(8 * 120 * n_samples), replaceable=_written_by_turbine) as staged,
@@ -193,6 +210,8 @@ def _turbine(args: argparse.Namespace) -> int:
         )
         ds = result.to_xarray()
         ds.attrs[COMMAND_ATTR] = "turbine"
+        if damper is not None:
+            ds.attrs |= {"freq_ratio": args.freq_ratio, "freq_ratio_reference": tuned_to.tuning_reference}
         duration = float(result.t[-1] - result.t[0])
         # A record of one sample (--dt-out beyond --t) has no cycles to count.
         dels = {name: result.del_(name, m) for name, m in DEL_CHANNELS.items()} if duration > 0 else {}
@@ -206,6 +225,11 @@ def _turbine(args: argparse.Namespace) -> int:
         f"{a['model']}: {a['wind']}, region {a['region']}, trim {a['trim_rotor_speed_rpm']:.3f} rpm, "
         f"pitch {a['trim_pitch_deg']:.3f} deg  [{a['backend']}]"
     )
+    if damper is not None:
+        print(
+            f"  rollers: m = {damper.m:.4g} kg, Re = {damper.Re:.4f} m, omega_d = {args.freq_ratio:g} x "
+            f"{tuned_to.tuning_reference} (freq_ratio refers to it)"
+        )
     for name in ("RotSpeed", "BldPitch1", "GenPwr", "RotThrust", "OoPDefl1", "TTDspFA", "f0_1", *DEL_CHANNELS):
         v = result[name]
         print(
@@ -296,7 +320,12 @@ def register(subparsers) -> None:
     s.add_argument("--deck", type=Path, default=None, help="OpenFAST .fst deck (default: the shipped NREL 5 MW)")
     s.add_argument("--damper", action="store_true", help="a roller damper in each blade (turbine16)")
     s.add_argument("--mass-ratio", type=float, default=0.02, help="roller m/m0 (-), with --damper")
-    s.add_argument("--freq-ratio", type=float, default=0.952, help="roller omega_d/omega0 (-), with --damper")
+    s.add_argument(
+        "--freq-ratio",
+        type=float,
+        default=0.952,
+        help="roller omega_d over the coupled rotating-frame edgewise frequency (-), with --damper",
+    )
     s.add_argument("--mu", type=float, default=0.031, help="rolling-friction coefficient (-), with --damper")
     s.add_argument("--x0", type=float, default=45.0, help="roller radius from the rotor apex (m), with --damper")
     s.add_argument("--friction", choices=("sign", "smooth"), default="sign", help="roller friction law")

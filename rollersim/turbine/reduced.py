@@ -146,8 +146,8 @@ def coupled_edge(V0: float = 15.0, *, n_azimuth: int | None = None, t_settle: fl
     # A missing, truncated or foreign entry is computed again (and replaced): the cache is rollersim's own.
     except (OSError, ValueError, TypeError):
         pass
-    lin = ae.linearize(float(V0), n_azimuth=n_azimuth, t_settle=t_settle)
-    edge = _from_linearization(lin, run.build(float(V0)))
+    c = run.build(float(V0))  # the steady operating point's structural blade (and the setup's checks) first
+    edge = _from_linearization(ae.linearize(float(V0), n_azimuth=n_azimuth, t_settle=t_settle), c)
     path.parent.mkdir(parents=True, exist_ok=True)
     with output_file(path, replaceable=True) as staged:
         Path(staged).write_text(json.dumps(asdict(edge)))

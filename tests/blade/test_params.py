@@ -92,7 +92,12 @@ def test_from_tuning_default_steel_ball(blade):
     assert d.Re + d.r == pytest.approx(d.R, rel=1e-15)
     assert d.me == pytest.approx(d.m * (1 + 0.4 * (d.R / d.Re) ** 2), rel=1e-14)  # eq. (8), ball
     assert d.omega_d(blade) == pytest.approx(0.952 * blade.omega0, rel=1e-12)  # eq. (24) inverted
-    assert d.notes == {"mass_ratio": 0.02, "freq_ratio": 0.952, "omega_d": pytest.approx(6.35886, abs=1e-5)}
+    assert d.notes == {
+        "mass_ratio": 0.02,
+        "freq_ratio": 0.952,
+        "omega_d": pytest.approx(6.35886, abs=1e-5),
+        "omega_ref": blade.omega0,  # the paper's blade: ωd/ω0 of eq. (24)
+    }
     # A given radius is used as is.
     assert RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031, r=0.05).r == 0.05
 
@@ -391,3 +396,15 @@ def test_check_parameters_refuses_k0_without_rotating_stiffness(blade, damper):
     values = {**parameter_values(blade, damper, 1e-3), "k0": 0.5 * blade.m0 * blade.Omega**2}
     with pytest.raises(InputError, match="k0"):
         check_parameters(values)
+
+
+def test_from_tuning_takes_the_frequency_the_ratio_refers_to(blade):
+    # Given, or the blade's own omega_ref (a turbine's coupled rotating-frame edgewise frequency), not ω0.
+    d = RollerDamper.from_tuning(blade, 0.02, 0.9, 0.031, omega_ref=7.0)
+    assert d.omega_d(blade) == pytest.approx(0.9 * 7.0, rel=1e-12)  # eq. (24) small-angle frequency
+    coupled = dataclasses.replace(blade, omega_ref=7.0, omega_ref_name="the coupled frequency")
+    assert RollerDamper.from_tuning(coupled, 0.02, 0.9, 0.031).Re == pytest.approx(d.Re, rel=1e-15)
+    assert coupled.tuning_reference.startswith("the coupled frequency, 7.0000 rad/s")
+    assert blade.tuning_reference.startswith("omega0 = sqrt(k0/m0)")
+    with pytest.raises(InputError, match=r"damper\.omega_ref"):
+        RollerDamper.from_tuning(blade, 0.02, 0.9, 0.031, omega_ref=-1.0)
