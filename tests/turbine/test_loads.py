@@ -144,7 +144,9 @@ def test_simulate_default_is_the_turbine_load_and_options_select_it(tmp_path, ca
         assert int(ds.attrs["load_synthetic"]) == 0
         assert ds.sizes["t"] == 301  # --t-end 3 at --dt 0.01
     assert (
-        main(["simulate", "--V0", "20", "--I", "0.15", "--seed", "2", "--t-end", "3", "--out", str(tmp_path / "b")])
+        # The paper's procedure: these are the load's options (the consistent model would linearise at 20 m/s).
+        main(["simulate", "--V0", "20", "--I", "0.15", "--seed", "2", "--t-end", "3", "--reduced-model", "paper",
+              "--out", str(tmp_path / "b")])
         == 0
     )
     assert "(V0 = 20 m/s, I = 0.15, seed 2)" in capsys.readouterr().out
