@@ -79,7 +79,8 @@ the flap mode. It holds none of the 2-DOF model's own terms (m0 q_ddot, c0 q_dot
 with a roller, the roller's reaction and gravity of eqs. 21-22), which are subtracted by construction: feeding
 f0_j to the 2-DOF model counts each term once. f0aero_j is the aerodynamic part alone (the virtual work of
 the BEM loads on q_e,j, notes section 6.4). Known limit (notes section 9, item 2): a record taken without a
-damper carries the aerodynamic damping of the undamped blade's motion, open loop."""
+damper carries the aerodynamic damping of the undamped blade's motion, open loop; the consistent reduced model's
+excitation (EXCITATION_DEFINITION) puts that force back into the loop."""
 
 EXCITATION_DEFINITION = """\
 f_exc,j (N), the excitation of blade j's edgewise mode that the consistent reduced model of rollersim

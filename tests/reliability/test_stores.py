@@ -261,11 +261,14 @@ def test_another_loads_file_under_this_key_is_regenerated(counted_loads):
 def test_simulate_on_a_damaged_cached_load_warns_once_and_gives_the_undamaged_result(counted_loads, tmp_path, capsys):
     argv = ["simulate", "--t-end", "2", "--out", str(tmp_path / "o")]
     assert main(argv) == 0
-    eta = capsys.readouterr().out.splitlines()[-2]
-    assert eta.startswith("reduction ratio eta")
+
+    def eta_line(out: str) -> str:
+        return next(line for line in out.splitlines() if line.startswith("reduction ratio eta"))
+
+    eta = eta_line(capsys.readouterr().out)
     [path] = (tmp_path / "loads").glob("*.nc")
     with netcdf_file(path, "a", mmap=False) as f:
-        v = f.variables["f0aero_1"]
+        v = f.variables["f0_1"]  # the part simulate takes by default (`rollersim.turbine.loads.DEFAULT_PART`)
         v[10:30] = v[10:30] * 3.0
     assert main(argv) == 0
     cap = capsys.readouterr()
@@ -273,7 +276,7 @@ def test_simulate_on_a_damaged_cached_load_warns_once_and_gives_the_undamaged_re
         f"rollersim: warning: cached turbine load {path} is damaged (its data do not match their checksum); "
         "generating it again"
     ]
-    assert cap.out.splitlines()[-2] == eta
+    assert eta_line(cap.out) == eta
 
 
 # --- sizes before a sweep starts --------------------------------------------------------------------------
