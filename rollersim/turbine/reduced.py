@@ -288,9 +288,9 @@ def turbine_reduced(
     spec, *, model: str = DEFAULT_REDUCED_MODEL, part: str | None = None, preset: str = "paper", progress=None
 ) -> ReducedInputs:
     """`reduced_inputs` on the cached turbine loads of the `rollersim.turbine.loads.LoadSpec` `spec`."""
-    from rollersim.turbine.loads import cached_loads  # noqa: PLC0415
+    from rollersim.turbine.loads import DEFAULT_PART, cached_loads  # noqa: PLC0415
 
-    _check(model, part if part is not None else "total")
+    _check(model, DEFAULT_PART if part is None else part)  # before the load is generated
     return reduced_inputs(cached_loads(spec, progress=progress), model=model, part=part, preset=preset)
 
 
@@ -363,6 +363,11 @@ def reduced_inputs(
         raise InputError(
             f"the load is not a turbine run's (it needs {', '.join(TURBINE_VARIABLES)} and the turbine's "
             "attributes, as rollersim loads and rollersim turbine write them)"
+        )
+    if model == "consistent" and "theta1" in ds.variables:
+        raise InputError(
+            "the load is a run with rollers (turbine16): the consistent reduced model takes a run without them "
+            "(its f0 and motion are the undamped blade's), or use --reduced-model paper"
         )
     m0, c0, k0, Omega = structural_blade(ds.attrs)
     t = np.asarray(ds["t"].values, dtype=float)

@@ -49,8 +49,11 @@ def _no_load(*args, **kwargs):
 def no_turbine_load(monkeypatch):
     """The turbine load (minutes of work when not cached) must not be generated for a refused design."""
     import rollersim.turbine.loads as turbine_loads  # noqa: PLC0415  (patched where the CLI imports it from)
+    import rollersim.turbine.reduced as reduced  # noqa: PLC0415
 
     monkeypatch.setattr(turbine_loads, "turbine_load", _no_load)
+    monkeypatch.setattr(turbine_loads, "cached_loads", _no_load)
+    monkeypatch.setattr(reduced, "turbine_reduced", _no_load)
 
 
 def _tuned(blade, mass_ratio=0.02, freq_ratio=0.952, **kw) -> RollerDamper:
@@ -79,7 +82,8 @@ def test_a_design_that_cannot_be_built_exits_2_with_one_line_before_any_work(
     argv, message, capsys, tmp_path, no_turbine_load
 ):
     out = tmp_path / "out"
-    rc, stdout, err = _cli(capsys, *argv, "--out", str(out))
+    # The paper's blade (Table 1, m0 = 1300 kg), whose figures the messages hold, on turbine loads.
+    rc, stdout, err = _cli(capsys, *argv, "--reduced-model", "paper", "--out", str(out))
     assert rc == 2
     assert err.splitlines() == [err.strip()], err  # one line
     assert err.startswith(f"rollersim: error: {message}"), err
