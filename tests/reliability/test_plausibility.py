@@ -49,7 +49,7 @@ def _no_load(*args, **kwargs):
 def no_turbine_load(monkeypatch):
     """The turbine load (minutes of work when not cached) must not be generated for a refused design."""
     import rollersim.turbine.loads as turbine_loads  # noqa: PLC0415  (patched where the CLI imports it from)
-    import rollersim.turbine.reduced as reduced  # noqa: PLC0415
+    from rollersim.turbine import reduced  # noqa: PLC0415
 
     monkeypatch.setattr(turbine_loads, "turbine_load", _no_load)
     monkeypatch.setattr(turbine_loads, "cached_loads", _no_load)
