@@ -181,7 +181,10 @@ def comparison_attrs(blade, damper, controlled, uncontrolled) -> dict[str, float
     """
     values = {
         "mass_ratio": (damper.m / blade.m0, "1", "roller mass over the blade's modal mass, m/m0"),
-        "freq_ratio": (damper.omega_d(blade) / blade.omega0, "1", "roller frequency over the blade's, omega_d/omega0"),
+        # Against the frequency the tuning names (omega0, or the coupled mode's of a consistent reduced model).
+        "freq_ratio": (
+            damper.omega_d(blade) / blade.tuning_frequency, "1", f"omega_d over {blade.tuning_reference}"
+        ),
         "mu": (damper.mu, "1", "rolling-friction coefficient"),
         "Re": (damper.Re, "m", "equivalent pendulum length R - r (eq. 8)"),
         "x0": (blade.x0_hub, "m", "damper position from the hub centre"),

@@ -75,7 +75,7 @@ def test_second_call_reuses_the_cached_file_and_a_changed_argument_regenerates(c
 def test_the_aero_part_is_f0aero_1_of_the_same_cached_run(counted_loads):
     spec = wl.LoadSpec(**SHORT)
     path = wl.cached_loads(spec)
-    aero, total = wl.turbine_load(spec), wl.turbine_load(spec, part="total")
+    aero, total = wl.turbine_load(spec, part="aero"), wl.turbine_load(spec)  # the whole f0 is the default
     assert len(counted_loads) == 1  # both parts come from one run
     with xr.open_dataset(path, engine="scipy", decode_times=False) as ds:
         np.testing.assert_array_equal(aero.f0, ds["f0aero_1"].values)
@@ -144,7 +144,9 @@ def test_simulate_default_is_the_turbine_load_and_options_select_it(tmp_path, ca
         assert int(ds.attrs["load_synthetic"]) == 0
         assert ds.sizes["t"] == 301  # --t-end 3 at --dt 0.01
     assert (
-        main(["simulate", "--V0", "20", "--I", "0.15", "--seed", "2", "--t-end", "3", "--out", str(tmp_path / "b")])
+        # The paper's procedure: these are the load's options (the consistent model would linearise at 20 m/s).
+        main(["simulate", "--V0", "20", "--I", "0.15", "--seed", "2", "--t-end", "3", "--reduced-model", "paper",
+              "--out", str(tmp_path / "b")])
         == 0
     )
     assert "(V0 = 20 m/s, I = 0.15, seed 2)" in capsys.readouterr().out
