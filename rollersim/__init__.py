@@ -9,19 +9,39 @@ roller dampers", J. Sound Vib. 333 (2014) 5283–5298. SI units throughout; angl
 >>> load = rollersim.synthetic_load(600, 0.01, omega0=blade.omega0, Omega=blade.Omega, seed=0)
 >>> eta = rollersim.reduction_ratio(rollersim.simulate(blade, damper, load),
 ...                                 rollersim.simulate(blade, None, load))
+
+The names are imported on first use (PEP 562), so that ``import rollersim`` and the command line's
+``rollersim --help`` load neither NumPy's nor SciPy's heavy modules nor CasADi.
 """
 
-from rollersim import optimize, turbine
-from rollersim.blade.analysis import fourier_amplitude, reduction_ratio, response_stats
-from rollersim.blade.params import BladeModal, RollerDamper, nrel5mw, paper, preset
-from rollersim.blade.simulate import SimulationResult, simulate
-from rollersim.core.artefacts import StaleArtefactError, load_model
-from rollersim.core.validation import InputError
-from rollersim.loads.format import read_load, write_load
-from rollersim.loads.record import LoadRecord
-from rollersim.loads.synthetic import synthetic_load
+from __future__ import annotations
 
-__all__ = [
+import importlib
+
+#: Public name → the module that defines it (a subpackage: the name is the module itself).
+_NAMES = {
+    "BladeModal": "rollersim.blade.params",
+    "InputError": "rollersim.core.validation",
+    "LoadRecord": "rollersim.loads.record",
+    "RollerDamper": "rollersim.blade.params",
+    "SimulationResult": "rollersim.blade.simulate",
+    "StaleArtefactError": "rollersim.core.artefacts",
+    "fourier_amplitude": "rollersim.blade.analysis",
+    "load_model": "rollersim.core.artefacts",
+    "nrel5mw": "rollersim.blade.params",
+    "optimize": None,
+    "paper": "rollersim.blade.params",
+    "preset": "rollersim.blade.params",
+    "read_load": "rollersim.loads.format",
+    "reduction_ratio": "rollersim.blade.analysis",
+    "response_stats": "rollersim.blade.analysis",
+    "simulate": "rollersim.blade.simulate",
+    "synthetic_load": "rollersim.loads.synthetic",
+    "turbine": None,
+    "write_load": "rollersim.loads.format",
+}
+
+__all__ = [  # the keys of _NAMES
     "BladeModal",
     "InputError",
     "LoadRecord",
@@ -42,3 +62,19 @@ __all__ = [
     "turbine",
     "write_load",
 ]
+
+
+def __getattr__(name: str):
+    """The public name `name`, imported from its module on first use and kept in the package."""
+    if name not in _NAMES:
+        raise AttributeError(f"module 'rollersim' has no attribute {name!r}")
+    module = _NAMES[name]
+    value = importlib.import_module(f"rollersim.{name}") if module is None else getattr(
+        importlib.import_module(module), name
+    )
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_NAMES})

@@ -32,11 +32,35 @@ COMMANDS = (
 RAW_COMMANDS = {"derive": "rollersim.cli.derive", "export-c": "rollersim.cli.export_c"}
 
 
+def version() -> str:
+    """The installed distribution's version (its metadata; the source tree's pyproject when not installed)."""
+    from importlib import metadata  # noqa: PLC0415
+
+    try:
+        return metadata.version("rollersim")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+class _Version(argparse.Action):
+    """``--version``: the version is looked up only when asked (importlib.metadata takes 0.1 s of CPU)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"rollersim {version()}")
+        parser.exit()
+
+
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="rollersim", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    sub = ap.add_subparsers(dest="command", required=True)
+    ap.add_argument("--version", action=_Version, help="print the installed version and exit")
+    # `main` takes --debug out of the command line wherever it is; it is declared here for the help.
+    ap.add_argument("--debug", action="store_true", help="on an internal error, print its traceback (any position)")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in COMMANDS:
         importlib.import_module(module).register(sub)
     return ap
@@ -84,34 +108,38 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(argv: list[str], debug: bool) -> int:
-    from rollersim.core.validation import UserError  # noqa: PLC0415
-
     try:
         return _dispatch(argv)
     except KeyboardInterrupt:
         pass
-    except UserError as exc:
-        if interrupt.received() is None:
-            print(f"rollersim: error: {exc}", file=sys.stderr)
-            return 2
-    except OSError as exc:  # a file the user named: missing, unreadable, a full disk
-        if interrupt.received() is None:
-            where = f": {exc.filename}" if exc.filename else ""
-            print(f"rollersim: error: {exc.strerror or exc}{where}", file=sys.stderr)
-            return 2
     except Exception as exc:
         if interrupt.received() is None:
-            if debug:
-                traceback.print_exc()
-            print(
-                f"rollersim: internal error ({type(exc).__name__}: {exc}); "
-                "rerun with --debug for the traceback, and please report it",
-                file=sys.stderr,
-            )
-            return 1
+            return _report(exc, debug)
     # Interrupted: an error after a signal is the interruption's (the run was stopping), not a finding.
     print(interrupt.message(interrupt.received()), file=sys.stderr)
     return interrupt.status(interrupt.received())
+
+
+def _report(exc: Exception, debug: bool) -> int:
+    """Print the one line of an error and return the exit status: 2 for the user's errors, 1 for internal ones."""
+    # Imported here, not at start: NumPy (which validation needs) would double the time of ``rollersim --help``.
+    from rollersim.core.validation import UserError  # noqa: PLC0415
+
+    if isinstance(exc, UserError):
+        print(f"rollersim: error: {exc}", file=sys.stderr)
+        return 2
+    if isinstance(exc, OSError):  # a file the user named: missing, unreadable, a full disk
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"rollersim: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
+    if debug:
+        traceback.print_exc()
+    print(
+        f"rollersim: internal error ({type(exc).__name__}: {exc}); "
+        "rerun with --debug for the traceback, and please report it",
+        file=sys.stderr,
+    )
+    return 1
 
 
 if __name__ == "__main__":

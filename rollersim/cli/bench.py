@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import importlib
 
+from rollersim.cli import options
+
 #: Benchmark name → "module:function" of `rollersim.bench`, the function taking the parsed options it uses.
 BENCHMARKS = {
     "sim2dof": "rollersim.bench.sim2dof:sim2dof",
@@ -14,13 +16,15 @@ BENCHMARKS = {
     "optimize": "rollersim.bench.optimize:optimize",
     "turbine": "rollersim.bench.turbine:turbine",
     "paper": "rollersim.bench.paper:paper",
+    "cli": "rollersim.bench.cli:cli",
 }
 
 
 def _options(args: argparse.Namespace) -> dict:
     """The keyword arguments of `args.which`'s function."""
     return {
-        "sim2dof": {"t_end": args.t_end, "repeat": args.repeat},
+        "sim2dof": {"t_end": options.TMAX if args.tmax is None else args.tmax, "repeat": args.repeat},
+        "cli": {"repeat": args.repeat},
         "export-c": {"repeat": args.repeat},
         "read-load": {"n_rows": args.n_rows},
         "paper": {"quick": args.quick, "keep": args.keep},
@@ -40,9 +44,9 @@ def _check_numbers(args: argparse.Namespace) -> None:
 
     from rollersim.core.validation import InputError, check_int, check_memory, check_range  # noqa: PLC0415
 
-    if args.which == "sim2dof":
-        check_range("--t-end", args.t_end, 0, lo_open=True, hi_open=True, unit="s")
-    if args.which in ("sim2dof", "export-c"):
+    if args.which == "sim2dof" and args.tmax is not None:
+        check_range("--tmax", args.tmax, 0, lo_open=True, hi_open=True, unit="s")
+    if args.which in ("sim2dof", "export-c", "cli"):
         check_int("--repeat", args.repeat, 1)
     if args.which == "read-load":
         n = check_int("--n-rows", args.n_rows, 2)  # a load needs two samples
@@ -70,10 +74,6 @@ def run(args: argparse.Namespace) -> int:
 def register(subparsers) -> None:
     """Add the command to `subparsers`."""
     b = subparsers.add_parser("bench", help="benchmarks, figures and ratios measured side by side in one run")
-    b.add_argument("which", choices=tuple(BENCHMARKS))
-    b.add_argument("--t-end", type=float, default=600.0, help="simulated time of sim2dof (s)")
-    b.add_argument("--repeat", type=int, default=5, help="repetitions; the best is reported")
-    b.add_argument("--n-rows", type=int, default=10_000_000, help="rows of the read-load benchmark's file")
-    b.add_argument("--quick", action="store_true", help="reduced sizes (as in CI)")
-    b.add_argument("--keep", default=None, help="paper: keep the report of the (largest) cold run in this folder")
+    options.add(b, "benchmark", benchmark_choices=tuple(BENCHMARKS))
+    options.add(b, "tmax", "repeat", "n_rows", "quick", "keep")
     b.set_defaults(run=run)

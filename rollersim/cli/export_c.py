@@ -7,6 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+from rollersim.cli import options
+
 
 def register(subparsers) -> None:
     """Add the command to `subparsers`, for ``rollersim --help``; it parses its own options (`main`)."""
@@ -30,21 +32,24 @@ def _reexport_command(directory: Path) -> str:
     return " ".join(["rollersim export-c", *options, f"--out {directory}"])
 
 
+def parser() -> argparse.ArgumentParser:
+    """The command's own parser (it parses its options itself, `rollersim.cli.app.RAW_COMMANDS`)."""
+    ap = argparse.ArgumentParser(
+        prog="rollersim export-c", description="Export a generated model as a standalone C99 package."
+    )
+    options.add(ap, "model", "out", "float", "variant", "check", out_default_text="out/export-c/MODEL[-float]")
+    return ap
+
+
 def main(argv: list[str] | None = None) -> int:
     """``rollersim export-c --model M [--out DIR] [--float] [--variant V]`` or ``--check DIR``."""
     from rollersim.core.validation import UserError  # noqa: PLC0415
     from rollersim.export.c_package import check_export, export  # noqa: PLC0415
 
-    ap = argparse.ArgumentParser(
-        prog="rollersim export-c", description="Export a generated model as a standalone C99 package."
-    )
-    ap.add_argument("--model", help="generated model, e.g. blade_roller")
-    ap.add_argument("--out", type=Path, help="output folder (default out/export-c/MODEL[-float])")
-    ap.add_argument("--float", action="store_true", help="single precision (default: double)")
-    ap.add_argument("--variant", default="", help="function variant, e.g. smooth (default: the base one)")
-    ap.add_argument("--check", type=Path, metavar="DIR", help="say whether the export in DIR is stale")
+    ap = parser()
     args = ap.parse_args(argv)
     if args.check is not None:
+        args.check = Path(args.check)
         if args.model or args.out or args.float or args.variant:
             ap.error("--check DIR takes no other option")
         problems = check_export(args.check)

@@ -9,27 +9,36 @@ import sys
 from contextlib import nullcontext
 from pathlib import Path
 
+from rollersim.cli import options
+
 
 def _add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--preset", default="paper", help="blade parameters: paper (Table 1) or nrel5mw")
-    p.add_argument("--x0-origin", choices=("hub", "root"), default="hub", help="origin of x0")
-    p.add_argument("--load", default="synthetic", help="'synthetic' or a CSV (t,f0) / NetCDF load file")
-    p.add_argument("--t-end", type=float, default=600.0, help="duration of the synthetic load (s)")
-    p.add_argument("--dt", type=float, default=0.01, help="time step of the synthetic load (s)")
-    p.add_argument("--seed", type=int, default=None, help="seed of a generated load (default 0 synthetic, 1 turbine)")
+    from rollersim.cli.simulate import add_load_options  # noqa: PLC0415
+
+    options.add(p, "preset", "x0_origin")
+    add_load_options(p)
 
 
-def _check_load_numbers(args: argparse.Namespace, turbine: bool) -> None:
-    """The generated load's numbers, named as typed (`rollersim.cli.simulate.check_generated_load`)."""
-    from rollersim.cli.simulate import check_generated_load  # noqa: PLC0415
-    from rollersim.turbine.loads import DEFAULT_I, DEFAULT_SEED, DEFAULT_V0  # noqa: PLC0415
+def _check_load(args: argparse.Namespace) -> None:
+    """The load options (`rollersim.cli.simulate.check_load_options`) and a generated load's numbers, as typed."""
+    from rollersim.cli.simulate import TURBINE_LOAD, check_generated_load, check_load_options  # noqa: PLC0415
 
-    if not turbine and args.load != "synthetic":
-        return  # a load file sets its own time step and length
-    seed = args.seed if args.seed is not None else (DEFAULT_SEED if turbine else 0)
-    V0, I = getattr(args, "V0", None), getattr(args, "I", None)  # noqa: E741  (sweep has neither)
-    V0, I = (DEFAULT_V0 if V0 is None else V0), (DEFAULT_I if I is None else I)  # noqa: E741
-    check_generated_load("turbine" if turbine else "synthetic", args.dt, args.t_end, seed, V0, I)
+    check_load_options(args)
+    if args.load in (TURBINE_LOAD, "synthetic"):
+        check_generated_load(args.load, args.dt, args.tmax, args.seed, args.V0, args.ti)
+
+
+def _load(args: argparse.Namespace, x0: float, progress=None):
+    """The run's load record: the turbine's (as `rollersim simulate` makes it), the synthetic one, or a file."""
+    from rollersim.cli.simulate import TURBINE_LOAD, turbine_load_spec  # noqa: PLC0415
+    from rollersim.optimize.api import resolve_load  # noqa: PLC0415
+
+    if args.load == TURBINE_LOAD:
+        from rollersim.turbine.loads import turbine_load  # noqa: PLC0415
+
+        return turbine_load(turbine_load_spec(args), part=args.f0_part, progress=progress)
+    return resolve_load(args.load, args.preset, x0, t_end=args.tmax, dt=args.dt, seed=args.seed,
+                        x0_origin=args.x0_origin)  # fmt: skip
 
 
 def _check_synthetic_dt(args: argparse.Namespace) -> None:
@@ -71,17 +80,8 @@ def register(subparsers) -> None:
         "Results go to a store that a killed sweep resumes: run the same command again.",
     )
     _add_common(s)
-    s.add_argument("--mass-ratio", default="0.01,0.02,0.03,0.04", help="m/m0 values (list or START:STOP:N)")
-    s.add_argument("--x0", default="45", help="damper position(s) (m)")
-    s.add_argument("--freq-ratio", default="0.85:1.05:41", help="omega_d/omega0: START:STOP:N or a list")
-    s.add_argument("--mu", default="0:0.08:41", help="friction coefficient: START:STOP:N or a list")
-    s.add_argument("--friction", choices=("sign", "smooth"), default="sign", help="sign(theta_dot) or tanh")
-    s.add_argument("--eps", type=float, default=None, help="tanh smoothing rate (rad/s)")
-    s.add_argument("--out", default="rollersim-sweep", help="output folder (sweep.nc, fig7.png)")
-    s.add_argument("--store", default=None, help="result store (default: OUT.store beside OUT)")
-    s.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="run on a Dask cluster")
-    s.add_argument("--workers", type=int, default=None, help="local threads (default: CPU count)")
-    s.add_argument("--no-progress", action="store_true", help="no progress bar")
+    options.add(s, "mass_ratio_axis", "x0_axis", "freq_ratio_axis", "mu_axis", "friction", "eps")
+    options.add(s, "store", "scheduler", "workers", "no_progress", "out", out="rollersim-sweep")
     s.set_defaults(run=run_sweep)
 
     o = subparsers.add_parser(
@@ -90,17 +90,7 @@ def register(subparsers) -> None:
         description="Maximise eta (eq. 25) over omega_d/omega0 and mu (optionally x0 and m/m0).",
     )
     _add_common(o)
-    o.add_argument("--V0", type=float, default=None, help="turbine loads' mean wind speed (m/s; selects them)")
-    o.add_argument("--I", type=float, default=None, help="turbine loads' turbulence intensity (-; selects them)")
-    o.add_argument("--mass-ratio", type=float, default=0.02, help="m/m0 (-)")
-    o.add_argument("--x0", type=float, default=45.0, help="damper position (m)")
-    o.add_argument("--method", choices=("ipopt", "grid"), default="ipopt")
-    o.add_argument("--free", default="freq_ratio,mu", help="IPOPT's free variables among freq_ratio,mu,x0,mass_ratio")
-    o.add_argument("--theta-max", type=float, default=None, help="constraint max|theta| <= THETA_MAX (rad)")
-    o.add_argument("--starts", type=int, default=3, help="IPOPT starts (local maxima of a coarse scan)")
-    o.add_argument("--freq-ratio", default="0.85:1.05:41", help="grid method: omega_d/omega0 axis")
-    o.add_argument("--mu", default="0:0.08:41", help="grid method: mu axis")
-    o.add_argument("--json", action="store_true", help="print one JSON object")
+    options.add(o, "mass_ratio", "x0", "method", "free", "theta_max", "starts", "freq_ratio_axis", "mu_axis", "json")
     o.set_defaults(run=run_optimize)
 
 
@@ -110,7 +100,6 @@ def run_sweep(args: argparse.Namespace) -> int:
     from rollersim.core.progress import Progress  # noqa: PLC0415
     from rollersim.core.validation import InputError, check_int, check_range  # noqa: PLC0415
     from rollersim.optimize import sweep as sw  # noqa: PLC0415  (keeps `rollersim --help` instant)
-    from rollersim.optimize.api import resolve_load  # noqa: PLC0415
     from rollersim.optimize.problem import Problem  # noqa: PLC0415
 
     # Every number first, named as typed; then the load, the problem and the time-step checks of `sw.sweep`.
@@ -124,13 +113,11 @@ def run_sweep(args: argparse.Namespace) -> int:
     if args.scheduler is not None:  # refused before anything computes
         # A command cannot reach an in-process (inproc://) cluster: it lives in another process.
         sw.check_scheduler(args.scheduler, "--scheduler", in_process=False)
-    _check_load_numbers(args, turbine=args.load == "turbine")
+    _check_load(args)
     grid = sw.Grid(**_axes(args, sw.DIMS))
     _check_synthetic_dt(args)
     with nullcontext() if args.no_progress else Progress("turbine loads") as report:
-        load = resolve_load(args.load, args.preset, grid.x0[0], t_end=args.t_end, dt=args.dt,
-                            seed=0 if args.seed is None else args.seed, x0_origin=args.x0_origin,
-                            progress=report)  # fmt: skip
+        load = _load(args, grid.x0[0], progress=report)
     eps = {} if args.eps is None else {"eps": args.eps}
     problem = Problem(args.preset, load, friction=args.friction, x0_origin=args.x0_origin, **eps)
     out = Path(args.out)
@@ -167,17 +154,13 @@ def _fmt(v: float | None, spec: str = ".4g") -> str:
 def run_optimize(args: argparse.Namespace) -> int:
     """``rollersim optimize``: print the optimum (JSON with --json)."""
     from rollersim.cli.simulate import check_x0  # noqa: PLC0415
+    from rollersim.core.progress import Progress  # noqa: PLC0415
     from rollersim.core.validation import InputError, check_int, check_range  # noqa: PLC0415
     from rollersim.optimize.api import optimize  # noqa: PLC0415
     from rollersim.optimize.ipopt import SCAN_POINTS  # noqa: PLC0415
     from rollersim.optimize.problem import DESIGN  # noqa: PLC0415
 
     free = tuple(v.strip() for v in args.free.split(",") if v.strip())
-    # --V0 or --I select the turbine loads (`rollersim.turbine.loads`); otherwise --load, default synthetic.
-    turbine = args.load == "turbine" or (args.load == "synthetic" and (args.V0 is not None or args.I is not None))
-    if (args.V0 is not None or args.I is not None) and not turbine:
-        raise InputError(f"--V0 and --I apply only to turbine loads (--load turbine), not --load {args.load}")
-    seed = args.seed if args.seed is not None else (1 if turbine else 0)
     # Every number first, named as typed: a turbine load may take minutes to generate.
     check_range("--mass-ratio", args.mass_ratio, 0, 1, lo_open=True)
     check_x0(args.x0, args.x0_origin)
@@ -190,26 +173,22 @@ def run_optimize(args: argparse.Namespace) -> int:
         check_int("--starts", args.starts, 1, SCAN_POINTS**2)
     else:
         _axes(args, ("freq_ratio", "mu"))
-    _check_load_numbers(args, turbine)
-    if not turbine:
-        _check_synthetic_dt(args)
+    _check_load(args)
+    _check_synthetic_dt(args)
+    with Progress("turbine loads") as report:
+        load = _load(args, args.x0, progress=report)
     opt = optimize(
         args.preset,
         args.mass_ratio,
         args.x0,
-        "turbine" if turbine else args.load,
+        load,
         method=args.method,
         free=free,
         theta_max=args.theta_max,
         n_starts=args.starts,
         freq_ratio=args.freq_ratio,
         mu=args.mu,
-        t_end=args.t_end,
-        dt=args.dt,
-        seed=seed,
         x0_origin=args.x0_origin,
-        V0=args.V0,
-        I=args.I,
     )
     if args.json:
         print(json.dumps(opt.as_json(), allow_nan=False))

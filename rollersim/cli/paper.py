@@ -9,20 +9,17 @@ from __future__ import annotations
 import argparse
 import sys
 
+from rollersim.cli import options
+
 
 def register(subparsers) -> None:
     """Add ``paper`` to the CLI's subparsers."""
-    from rollersim.studies.paper import STUDIES  # noqa: PLC0415  (standard library only at import)
+    from rollersim.studies import STUDIES  # noqa: PLC0415  (standard library only at import)
 
     p = subparsers.add_parser(
         "paper", help="every study of the paper's Sections 4.1-4.3: figures and a report beside the paper's numbers"
     )
-    p.add_argument("--out", default="rollersim-paper", help="output folder (default rollersim-paper)")
-    p.add_argument("--quick", action="store_true", help="reduced size (as in CI): shorter records, coarser grids")
-    p.add_argument(
-        "--preset", action="append", choices=("paper", "nrel5mw"), help="blade preset (repeatable; default both)"
-    )
-    p.add_argument("--only", action="append", choices=[k for k, _ in STUDIES], help="run only this study (repeatable)")
+    options.add(p, "out", "quick", "presets", "only", out="rollersim-paper", only_choices=[k for k, _ in STUDIES])
     p.set_defaults(run=run_paper)
 
 

@@ -11,13 +11,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from rollersim.core.progress import Progress
+from rollersim.cli import options
 
 #: Defaults of the generated loads' options (turbine loads, synthetic), which a load file makes meaningless.
-_SYNTHETIC_DEFAULTS = {"t_end": 600.0, "dt": 0.01, "seed": 0}
-#: The turbine loads' defaults (the paper's Fig. 11 case, `rollersim.turbine.loads`); --V0, --I and --f0-part are
+_SYNTHETIC_DEFAULTS = {"tmax": options.TMAX, "dt": options.DT, "seed": options.SEED}
+#: The turbine loads' defaults (the paper's Fig. 11 case, `rollersim.turbine.loads`); --V0, --ti and --f0-part are
 #: theirs alone.
-_TURBINE_DEFAULTS = {"t_end": 600.0, "dt": 0.01, "seed": 1, "V0": 15.0, "I": 0.1, "f0_part": "aero"}
+_TURBINE_DEFAULTS = {**_SYNTHETIC_DEFAULTS, "V0": options.V0, "ti": options.TI, "f0_part": "aero"}
 #: The name of the generated turbine loads, the default of --load.
 TURBINE_LOAD = "turbine"
 
@@ -25,7 +25,7 @@ TURBINE_LOAD = "turbine"
 def check_load_options(args: argparse.Namespace) -> None:
     """Refuse load options that do not apply to `args.load` and fill in the defaults of the generated ones.
 
-    --V0, --I, --f0-part apply to turbine loads (the default), --seed, --t-end, --dt to both generated loads (turbine
+    --V0, --ti, --f0-part apply to turbine loads (the default), --seed, --tmax, --dt to both generated loads (turbine
     and synthetic); a load file sets its own time step and length.
     """
     from rollersim.core.validation import InputError  # noqa: PLC0415
@@ -43,7 +43,7 @@ def check_load_options(args: argparse.Namespace) -> None:
             raise InputError(
                 f"--wind applies only to turbine loads (--load turbine, the default), not --load {args.load}"
             )
-        check_wind_file(args.wind, given(("V0", "I", "seed", "turbulence", "shear")))
+        check_wind_file(args.wind, given(("V0", "ti", "seed", "turbulence", "shear")))
     if args.turbulence == "paper" and args.shear is not None:
         raise InputError("--shear does not apply to --turbulence paper (the paper's field has no shear)")
     if args.load not in (TURBINE_LOAD, "synthetic"):
@@ -56,7 +56,7 @@ def check_load_options(args: argparse.Namespace) -> None:
         return
     defaults = _TURBINE_DEFAULTS if args.load == TURBINE_LOAD else _SYNTHETIC_DEFAULTS
     if args.load == "synthetic":
-        names = given(("V0", "I", "f0_part", "turbulence", "shear"))
+        names = given(("V0", "ti", "f0_part", "turbulence", "shear"))
         if names:
             raise InputError(f"{verb(names)} only to turbine loads (--load turbine, the default), not --load synthetic")
     for k, v in defaults.items():
@@ -79,28 +79,28 @@ def check_wind_file(path, given: list[str]) -> None:
 def check_generated_load(
     load: str,
     dt: float,
-    t_end: float,
+    tmax: float,
     seed: int,
     V0: float | None = None,
-    I: float | None = None,  # noqa: E741
+    ti: float | None = None,
 ) -> None:
     """The numbers of a generated load (`load` ``turbine`` or ``synthetic``), named as typed, before any work.
 
-    --dt > 0 and --t-end at least one step; --seed in [0, 2**31 − 1]; turbine loads: --V0 within the turbine's
-    [cut-in, cut-out], --I in [0, 1]. The bounds that need the blade (the synthetic load's band-pass filter,
+    --dt > 0 and --tmax at least one step; --seed in [0, 2**31 − 1]; turbine loads: --V0 within the turbine's
+    [cut-in, cut-out], --ti in [0, 1]. The bounds that need the blade (the synthetic load's band-pass filter,
     `rollersim.loads.synthetic.check_dt`) or the model (RK4, `rollersim.blade.simulate.check_time_step`) come
     after.
     """
     from rollersim.core.validation import check_range, check_seed  # noqa: PLC0415
 
     check_range("--dt", dt, 0, lo_open=True, hi_open=True, unit="s")
-    check_range("--t-end", t_end, dt, hi_open=True, unit="s")
+    check_range("--tmax", tmax, dt, hi_open=True, unit="s")
     check_seed("--seed", seed)
     if load == TURBINE_LOAD:
         from rollersim.turbine.run import check_wind_speed  # noqa: PLC0415
 
         check_wind_speed("--V0", V0)
-        check_range("--I", I, 0, 1)
+        check_range("--ti", ti, 0, 1)
 
 
 def check_x0(x0: float, origin: str = "hub", name: str = "--x0") -> float:
@@ -133,38 +133,14 @@ def turbine_load_spec(args: argparse.Namespace):
     from rollersim.turbine.loads import LoadSpec  # noqa: PLC0415
 
     if args.wind is not None:
-        return LoadSpec(t=args.t_end, dt=args.dt, wind_file=args.wind)
+        return LoadSpec(t=args.tmax, dt=args.dt, wind_file=args.wind)
     turbulence = {} if args.turbulence is None else {"turbulence": args.turbulence}
-    return LoadSpec(V0=args.V0, I=args.I, seed=args.seed, t=args.t_end, dt=args.dt, shear=args.shear, **turbulence)
+    return LoadSpec(V0=args.V0, I=args.ti, seed=args.seed, t=args.tmax, dt=args.dt, shear=args.shear, **turbulence)
 
 
 def add_load_options(p: argparse.ArgumentParser) -> None:
     """The load source options shared by simulate and optimize (`check_load_options` applies them)."""
-    p.add_argument(
-        "--load",
-        default=None,
-        help="'turbine' (default: the 13-DOF turbine in turbulence, generated and cached), 'synthetic', "
-        "or a CSV (t,f0) / NetCDF load file",
-    )
-    p.add_argument("--V0", type=float, help="mean wind speed of the turbine loads (m/s; default 15)")
-    p.add_argument(
-        "--turbulence",
-        choices=("iec", "paper"),
-        help="turbine loads' field: 'iec' (default: IEC 61400-1 Ed. 3 Kaimal u, v, w with shear) or 'paper' "
-        "(the paper's AR(1) field)",
-    )
-    p.add_argument("--shear", type=float, help="power-law shear exponent of the IEC field (-; default 0.2)")
-    p.add_argument("--wind", help="a TurbSim .bts file as the turbine loads' wind (sets V0)")
-    p.add_argument("--I", type=float, help="turbulence intensity of the turbine loads (-; default 0.1)")
-    p.add_argument("--t-end", type=float, help="duration of a generated load (s; default 600)")
-    p.add_argument("--dt", type=float, help="time step of a generated load (s; default 0.01)")
-    p.add_argument("--seed", type=int, help="seed of a generated load (default 1 turbine, 0 synthetic)")
-    p.add_argument(
-        "--f0-part",
-        choices=("aero", "total"),
-        help="part of the turbine's f0: 'aero' (default: the aerodynamic modal load, the paper's reading) or "
-        "'total' (with the blade's gravity and the inertial coupling)",
-    )
+    options.add(p, "load", "V0", "ti", "seed", "turbulence", "shear", "wind_file", "tmax", "dt", "f0_part")
 
 
 def _check_options(args: argparse.Namespace) -> None:
@@ -180,7 +156,7 @@ def _check_options(args: argparse.Namespace) -> None:
     if args.eps is not None:
         check_range("--eps", args.eps, 0, lo_open=True, hi_open=True, unit="rad/s")
     if args.load in (TURBINE_LOAD, "synthetic"):
-        check_generated_load(args.load, args.dt, args.t_end, args.seed, args.V0, args.I)
+        check_generated_load(args.load, args.dt, args.tmax, args.seed, args.V0, args.ti)
 
 
 def _check_time_steps(blade, damper, args: argparse.Namespace) -> None:
@@ -204,6 +180,7 @@ def run(args: argparse.Namespace) -> int:
     from rollersim.blade import analysis, params, plausibility, plots  # noqa: PLC0415  (keeps `rollersim --help` instant)
     from rollersim.blade.simulate import check_load, simulate  # noqa: PLC0415
     from rollersim.core.outputs import OutputSet  # noqa: PLC0415
+    from rollersim.core.progress import Progress  # noqa: PLC0415
     from rollersim.core.validation import InputError, check_memory  # noqa: PLC0415
     from rollersim.loads.format import read_load  # noqa: PLC0415
     from rollersim.loads.synthetic import check_dt, synthetic_load  # noqa: PLC0415
@@ -223,14 +200,14 @@ def run(args: argparse.Namespace) -> int:
     # Checked before the computation: a target that cannot take the results fails now, not after it.
     with OutputSet(args.out, command="simulate") as out:
         if args.load == "synthetic":
-            n = args.t_end / args.dt + 1
+            n = args.tmax / args.dt + 1
             # The synthetic load's generator holds about six float64 arrays of the record's length.
             check_memory(
-                f"--t-end {args.t_end:g} at --dt {args.dt:g} ({n:.4g} samples)",
+                f"--tmax {args.tmax:g} at --dt {args.dt:g} ({n:.4g} samples)",
                 8 * 6 * n,
-                "shorten --t-end or raise --dt",
+                "shorten --tmax or raise --dt",
             )
-            load = synthetic_load(args.t_end, args.dt, omega0=blade.omega0, Omega=blade.Omega, seed=args.seed)
+            load = synthetic_load(args.tmax, args.dt, omega0=blade.omega0, Omega=blade.Omega, seed=args.seed)
         elif spec is not None:
             from rollersim.turbine.loads import turbine_load  # noqa: PLC0415
 
@@ -290,18 +267,7 @@ def run(args: argparse.Namespace) -> int:
 def register(subparsers) -> None:
     """Add the command to `subparsers`."""
     s = subparsers.add_parser("simulate", help="blade with and without the roller damper over a load record")
-    s.add_argument("--preset", default="paper", help="blade parameters: paper (Table 1) or nrel5mw")
-    s.add_argument("--mass-ratio", type=float, default=0.02, help="m/m0 (-)")
-    s.add_argument("--freq-ratio", type=float, default=0.952, help="omega_d/omega0 (-)")
-    s.add_argument("--mu", type=float, default=0.031, help="rolling-friction coefficient (-)")
-    s.add_argument("--x0", type=float, default=45.0, help="damper position (m)")
-    s.add_argument("--x0-origin", choices=("hub", "root"), default="hub", help="origin of x0")
-    s.add_argument("--layout", choices=("ball", "cylinder"), default="ball", help="roller layout")
-    s.add_argument("--r", type=float, default=None, help="roller radius (m); ball default: steel ball of mass m")
+    options.add(s, "preset", "mass_ratio", "freq_ratio", "mu", "x0", "x0_origin", "layout", "r")
     add_load_options(s)
-    s.add_argument("--friction", choices=("sign", "smooth"), default="sign", help="sign(theta_dot) or tanh")
-    s.add_argument("--eps", type=float, default=None, help="tanh smoothing rate (rad/s; with --friction smooth)")
-    s.add_argument("--backend", choices=("compiled", "vm"), default="compiled")
-    s.add_argument("--out", default="rollersim-out", help="output folder")
-    s.add_argument("--csv", action="store_true", help="also write CSV")
+    options.add(s, "friction", "eps", "backend", "csv", "out", out="rollersim-out")
     s.set_defaults(run=run)

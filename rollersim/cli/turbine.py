@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from rollersim.cli import options
+
 #: Global NetCDF attribute that marks a file as written by `rollersim turbine` (and so replaceable by it).
 COMMAND_ATTR = "rollersim_command"
 #: Channels whose damage-equivalent load the summary prints and the file's attributes hold, with the Wöhler
@@ -27,11 +29,6 @@ def _written_by_turbine(path: Path) -> bool:
         return False
 
 
-#: The IEC turbulence class of `rollersim turbine --wind turbulent` without --ti: B, the NREL 5 MW's design
-#: class IB (IEC 61400-1 Ed. 3, Table 1: I_ref = 0.14).
-DEFAULT_CLASS = "B"
-#: The paper's field's intensity without --ti (the command's default before the IEC field).
-PAPER_TI = 0.12
 #: Wind options that only a generated turbulent field takes.
 _TURBULENT_ONLY = ("ti", "seed", "turbulence", "turb_class")
 
@@ -60,6 +57,8 @@ def _check_numbers(args: argparse.Namespace) -> None:
     if args.turb_class is not None:
         if args.turbulence == "paper":
             raise InputError("--class applies only to --turbulence iec (the paper's field takes --ti)")
+        if args.ti is not None:
+            raise InputError("--class and --ti are two ways to set the intensity: give one")
         turbulence_class(args.turb_class, "--class")
     if args.shear is not None:
         if args.turbulence == "paper":
@@ -69,8 +68,8 @@ def _check_numbers(args: argparse.Namespace) -> None:
         check_range("--ti", args.ti, 0, 1)
     if args.seed is not None:
         check_seed("--seed", args.seed)
-    if args.t is not None:
-        check_range("--t", args.t, 0, lo_open=True, hi_open=True, unit="s")
+    if args.tmax is not None:
+        check_range("--tmax", args.tmax, 0, lo_open=True, hi_open=True, unit="s")
     if args.dt is not None:
         check_range("--dt", args.dt, 0, lo_open=True, hi_open=True, unit="s")
     check_range("--t-settle", args.t_settle, 0, T_SETTLE_MAX, unit="s")
@@ -100,8 +99,8 @@ def _aero_options(args: argparse.Namespace):
     )
 
 
-#: The command's defaults of --t, --dt and --V0 when neither the user nor a deck sets them.
-T_DEFAULT, DT_DEFAULT, V0_DEFAULT = 200.0, 0.01, 15.0
+#: The command's defaults of --tmax, --dt and --V0 when neither the user nor a deck sets them.
+T_DEFAULT, DT_DEFAULT, V0_DEFAULT = options.TMAX, options.DT, options.V0
 
 
 def _wind(args: argparse.Namespace, deck, structure, aero):
@@ -126,24 +125,25 @@ def _wind(args: argparse.Namespace, deck, structure, aero):
         return ShearWind(V0, shear, hub) if shear > 0 else V0
     if args.wind != "turbulent":
         return read_bts(args.wind)
-    duration = args.t_settle + args.t + 1.0
+    duration = args.t_settle + args.tmax + 1.0
+    seed = options.SEED if args.seed is None else args.seed
     if args.turbulence == "paper":
         from rollersim.wind import Turbulence  # noqa: PLC0415
 
-        ti = PAPER_TI if args.ti is None else args.ti
-        return Turbulence(V0=V0, I=ti, duration=duration, seed=0 if args.seed is None else args.seed)
+        ti = options.TI if args.ti is None else args.ti
+        return Turbulence(V0=V0, I=ti, duration=duration, seed=seed)
     from rollersim.wind.iec import IECTurbulence  # noqa: PLC0415
     from rollersim.wind.turbulence import Grid  # noqa: PLC0415
 
     radius = aero.tip_radius if aero is not None else nrel5mw_aero().tip_radius
     return IECTurbulence(
         V_hub=V0,
-        turb_class=DEFAULT_CLASS if args.turb_class is None else args.turb_class,
-        TI=args.ti,
+        # --class: the class's normal turbulence model; else --ti, default the paper's I (the loads' default too).
+        **({"turb_class": args.turb_class} if args.turb_class else {"TI": options.TI if args.ti is None else args.ti}),
         shear=shear,
         grid=Grid.rotor(radius=radius, hub_height=hub),
         duration=duration,
-        seed=0 if args.seed is None else args.seed,
+        seed=seed,
     )
 
 
@@ -152,7 +152,7 @@ def _damper(args: argparse.Namespace):
         return None
     from rollersim.blade import params  # noqa: PLC0415
 
-    blade = params.preset("nrel5mw", x0=args.x0, x0_origin="hub")
+    blade = params.preset("nrel5mw", x0=args.x0, x0_origin=args.x0_origin)
     return params.RollerDamper.from_tuning(blade, args.mass_ratio, args.freq_ratio, args.mu)
 
 
@@ -167,25 +167,25 @@ def _turbine(args: argparse.Namespace) -> int:
     deck = structure = aero = None
     if args.deck is not None:
         deck, structure, aero = _deck(args)
-    args.t = T_DEFAULT if args.t is None else args.t
+    args.tmax = T_DEFAULT if args.tmax is None else args.tmax
     args.dt = DT_DEFAULT if args.dt is None else args.dt
     wind = _wind(args, deck, structure, aero)
     damper = _damper(args)
-    n_samples = args.t / (args.dt_out or args.dt) + 1
+    n_samples = args.tmax / (args.dt_out or args.dt) + 1
     with (
         output_file(args.out, expected_bytes=int(8 * 120 * n_samples), replaceable=_written_by_turbine) as staged,
         Progress("turbine") as report,
     ):
         result = run.turbine(
             wind,
-            args.t,
+            args.tmax,
             dt=args.dt,
             t_settle=args.t_settle,
             dt_out=args.dt_out,
             turbine=structure,
             aero=aero,
             damper=damper,
-            x0=args.x0,
+            x0=blade_x0_hub(args),
             friction=args.friction,
             backend=args.backend,
             progress=report,
@@ -223,7 +223,7 @@ def _turbine(args: argparse.Namespace) -> int:
 def _deck(args: argparse.Namespace):
     """The deck of --deck, validated, its TMax/DT/InflowWind honoured where the options leave them open.
 
-    TMax is the record length and DT the time step unless --t or --dt is given; the InflowWind file's wind
+    TMax is the record length and DT the time step unless --tmax or --dt is given; the InflowWind file's wind
     (WindType 1 steady, 3 TurbSim) is the run's unless --wind is given. What is honoured is said on stderr
     (one ``note:`` line), each part of the deck the run does not use is one warning line (`ignored_parts`),
     after the deck has passed every check (a failing deck gives its one error line only).
@@ -236,7 +236,7 @@ def _deck(args: argparse.Namespace):
 
     deck = load_deck(args.deck)
     files, honoured = deck.files, []
-    for name, dest, flag in (("TMax", "t", "--t"), ("DT", "dt", "--dt")):
+    for name, dest, flag in (("TMax", "tmax", "--tmax"), ("DT", "dt", "--dt")):
         if getattr(args, dest) is None and files[name] is not None:
             value = check_range(f"{args.deck}: {name}", float(files[name]), 0, lo_open=True, hi_open=True, unit="s")
             setattr(args, dest, value)
@@ -250,7 +250,7 @@ def _deck(args: argparse.Namespace):
     given = f"--wind {args.wind}" + (", --V0" if args.V0 is not None else "") if wind_given else None
     notes = ignored_parts(
         deck,
-        duration=None if "TMax" in " ".join(honoured) else "--t",
+        duration=None if "TMax" in " ".join(honoured) else "--tmax",
         step=None if "DT" in " ".join(honoured) else "--dt",
         wind=given,
         default_wind="the default wind (steady at --V0 with the IEC shear 0.2)",
@@ -262,71 +262,19 @@ def _deck(args: argparse.Namespace):
     return deck, deck.structure, deck.aero
 
 
+def blade_x0_hub(args: argparse.Namespace) -> float:
+    """--x0 from the hub centre (the rotor apex in the blade's radial coordinate), whatever --x0-origin."""
+    from rollersim.blade.structure import nrel5mw_blade  # noqa: PLC0415
+
+    return args.x0 + (nrel5mw_blade().hub_radius if args.x0_origin == "root" else 0.0)
+
+
 def register(subparsers) -> None:
     """Add ``turbine`` to the `rollersim` command's subparsers."""
     s = subparsers.add_parser("turbine", help="coupled turbine run (structure, BEM, control) to a NetCDF time series")
-    s.add_argument(
-        "--wind",
-        default=None,
-        help="'steady' (default, with power-law shear), 'turbulent', or a TurbSim FILE.bts; with --deck the "
-        "default is the deck's InflowWind",
-    )
-    s.add_argument("--V0", type=float, default=None, help="mean wind speed at the hub (m/s; default 15)")
-    s.add_argument(
-        "--turbulence",
-        choices=("iec", "paper"),
-        default=None,
-        help="with --wind turbulent: 'iec' (default: IEC 61400-1 Ed. 3 Kaimal u, v, w, exponential coherence, "
-        "NTM) or 'paper' (the paper's AR(1) field of u)",
-    )
-    s.add_argument(
-        "--class", dest="turb_class", default=None, help="IEC turbulence class A, B or C (default B), --turbulence iec"
-    )
-    s.add_argument(
-        "--ti", type=float, default=None, help="turbulence intensity (-), instead of the class (paper: default 0.12)"
-    )
-    s.add_argument("--seed", type=int, default=None, help="turbulence seed, with --wind turbulent (default 0)")
-    s.add_argument(
-        "--shear", type=float, default=None, help="power-law exponent (-; default the deck's PLExp, else 0.2)"
-    )
-    s.add_argument("--t", type=float, default=None, help="length of the record (s), after --t-settle (default 200)")
-    s.add_argument("--t-settle", type=float, default=30.0, help="start-up time simulated first and discarded (s)")
-    s.add_argument("--dt", type=float, default=None, help="RK4 time step (s; default 0.01, or the deck's DT)")
-    s.add_argument("--dt-out", type=float, default=None, help="output interval (s), a multiple of --dt")
-    s.add_argument("--deck", type=Path, default=None, help="OpenFAST .fst deck (default: the shipped NREL 5 MW)")
-    s.add_argument("--damper", action="store_true", help="a roller damper in each blade (turbine16)")
-    s.add_argument("--mass-ratio", type=float, default=0.02, help="roller m/m0 (-), with --damper")
-    s.add_argument("--freq-ratio", type=float, default=0.952, help="roller omega_d/omega0 (-), with --damper")
-    s.add_argument("--mu", type=float, default=0.031, help="rolling-friction coefficient (-), with --damper")
-    s.add_argument("--x0", type=float, default=45.0, help="roller radius from the rotor apex (m), with --damper")
-    s.add_argument("--friction", choices=("sign", "smooth"), default="sign", help="roller friction law")
-    s.add_argument("--backend", choices=("compiled", "vm"), default="compiled")
+    options.add(s, "wind", "V0", "turbulence", "turb_class", "ti", "seed", "shear", "tmax", "t_settle", "dt", "dt_out")
+    options.add(s, "deck", "damper", "mass_ratio", "freq_ratio", "mu", "x0", "x0_origin", "friction", "backend")
     aero = s.add_argument_group("aerodynamics (defaults: the NREL 5 MW AeroDyn 15 deck)")
-    aero.add_argument(
-        "--induction",
-        choices=("quasi-steady", "frozen"),
-        default="quasi-steady",
-        help="BEM induction from the inflow with the blade's motion (AeroDyn's BEMT, default) or from the wind "
-        "and the rigid rotation only",
-    )
-    aero.add_argument(
-        "--dbemt",
-        choices=("off", "constant", "time-dependent"),
-        default="off",
-        help="Oye dynamic inflow: off (Wake_Mod 1, default), DBEMT_Mod 1 (constant tau1) or 2 (tau1 from a, R/U)",
-    )
-    aero.add_argument("--tau1", type=float, default=None, help="tau1 of --dbemt constant (s; default 4, tau1_const)")
-    aero.add_argument(
-        "--dynamic-stall",
-        action=argparse.BooleanOptionalAction,
-        default=True,
-        help="Oye dynamic stall (AeroDyn UA_Mod 6; the deck's UA_Mod 3 is approximated by it; default on)",
-    )
-    aero.add_argument(
-        "--tower-influence",
-        action=argparse.BooleanOptionalAction,
-        default=True,
-        help="tower potential flow on the blade stations (TwrPotent 1; default on)",
-    )
-    s.add_argument("--out", default="run.nc", help="NetCDF file to write")
+    options.add(aero, "induction", "dbemt", "tau1", "dynamic_stall", "tower_influence")
+    options.add(s, "out_file", out_file="run.nc")
     s.set_defaults(run=_turbine)

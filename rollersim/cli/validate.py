@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from rollersim.cli import options
+
 #: Sections of `rollersim validate`: name → "module:function", the function taking (out_dir, quick, progress)
 #: and returning its Markdown, having written its plots into out_dir; progress counts its runs.
 _VALIDATION_SECTIONS = {
@@ -45,7 +47,5 @@ def run(args: argparse.Namespace) -> int:
 def register(subparsers) -> None:
     """Add the command to `subparsers`."""
     v = subparsers.add_parser("validate", help="validation report (Markdown and plots) against models and references")
-    v.add_argument("sections", nargs="*", help=f"of {', '.join(_VALIDATION_SECTIONS)} (default: all)")
-    v.add_argument("--out", default="rollersim-validate", help="output folder (default rollersim-validate)")
-    v.add_argument("--quick", action="store_true", help="reduced record lengths (as in CI)")
+    options.add(v, "sections", "out", "quick", out="rollersim-validate")
     v.set_defaults(run=run)

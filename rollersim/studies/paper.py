@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from rollersim.studies import STUDIES
 from rollersim.studies.common import (
     FULL,
     LOAD_PART,
@@ -27,16 +28,6 @@ from rollersim.studies.common import (
     StudyResult,
 )
 
-#: The studies in the order they run: (key, "module:function").
-STUDIES = (
-    ("fig7_fig8", "rollersim.studies.design:fig7_fig8"),
-    ("fig9_fig10", "rollersim.studies.position:fig9_fig10"),
-    ("fig11", "rollersim.studies.performance:fig11"),
-    ("fig12_13", "rollersim.studies.wind_conditions:fig12_13"),
-    ("table2", "rollersim.studies.rotor_speed:table2"),
-    ("fig14", "rollersim.studies.wind_conditions:fig14"),
-    ("fig15_table3", "rollersim.studies.turbine16:fig15_table3"),
-)
 #: Estimated size of the output set (bytes): about 20 figures of a few hundred kB and the report.
 _EXPECTED_BYTES = 8_000_000
 

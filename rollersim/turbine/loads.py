@@ -127,9 +127,9 @@ class LoadSpec:
             object.__setattr__(self, "wind_file", str(Path(self.wind_file).resolve()))
             object.__setattr__(self, "V0", read_bts(self.wind_file).u_hub)
         check_wind_speed("--V0", self.V0)
-        check_range("--I", self.I, 0, 1)
+        check_range("--ti", self.I, 0, 1)
         object.__setattr__(self, "seed", check_seed("--seed", self.seed))
-        check_range("--t", self.t, 0, lo_open=True, hi_open=True, unit="s")
+        check_range("--tmax", self.t, 0, lo_open=True, hi_open=True, unit="s")
         check_range("--dt", self.dt, 0, lo_open=True, hi_open=True, unit="s")
         if self.t_settle is None:
             object.__setattr__(self, "t_settle", T_SETTLE)
