@@ -13,8 +13,9 @@ file an API function writes: load records, structural data, figures, a sweep sto
   ``renameat2(RENAME_EXCHANGE)`` (Linux; elsewhere two renames, so that a reader sees the old set, no set
   for an instant, or the new set, never a mix). A single file is staged beside its target, flushed to disk
   and renamed onto it: a reader sees the old file or the new one, never half of one.
-* **One writer.** A lock (``flock`` on a hidden lock file beside the target, released by the kernel when
-  the process dies) refuses a second run on the same target at once, with a message.
+* **One writer.** A lock (`filelock.lock_descriptor`: ``flock`` on POSIX, ``LockFileEx`` on Windows, on a
+  hidden lock file beside the target, released by the operating system when the process dies) refuses a
+  second run on the same target at once, with a message.
 * **Leftovers of killed runs** (staging folders and staged files) are removed by the next run on the same
   target, under the lock; those of single files inside a set (or a sweep store) by the next run on the
   set (or the store), `remove_leftovers_in`. Only what a run provably made goes: every staging name
@@ -37,7 +38,6 @@ from __future__ import annotations
 
 import ctypes
 import errno
-import fcntl
 import hashlib
 import json
 import os
@@ -49,6 +49,8 @@ import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+
+from filelock import lock_descriptor
 
 from rollersim.core import interrupt
 from rollersim.core.validation import UserError
@@ -176,13 +178,11 @@ def _lock(target: Path) -> Iterator[_Journal]:
             fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
             raise OutputError(f"{target}: the folder {target.parent} is not writable ({_os_reason(exc)})") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+        if not lock_descriptor(fd, blocking=False):
             os.close(fd)
             raise OutputError(
                 f"{target}: another rollersim run is writing it now; wait for it to finish or choose another --out"
-            ) from None
+            )
         # The holder before us may have unlinked the file after we opened it: then our lock guards nothing.
         try:
             same = os.stat(path).st_ino == os.fstat(fd).st_ino
@@ -281,7 +281,8 @@ def _clean_unheld_lock(path: Path, name: str) -> list[Path]:
     except OSError:
         return []
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        if not lock_descriptor(fd, blocking=False):
+            return []  # held by a live run
         # Its holder may have released and unlinked it since we opened it, and another run locked a new one.
         if os.stat(path).st_ino != os.fstat(fd).st_ino:
             return []
@@ -290,7 +291,7 @@ def _clean_unheld_lock(path: Path, name: str) -> list[Path]:
             return []
         gone = _remove_journaled(path.parent, name, journal)
         path.unlink()  # under the lock: a run that opened it meanwhile re-checks the inode (`_lock`)
-    except OSError:  # held (BlockingIOError), or gone meanwhile
+    except OSError:  # gone meanwhile
         return []
     finally:
         os.close(fd)

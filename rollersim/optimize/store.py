@@ -4,7 +4,7 @@ Layout of a store folder::
 
     store.json          what the results are of (model version, kernel, load, grid, ...): `identity`
     tasks/00042.npz     the results of task 42 (cases 42·T … 42·T + T − 1 in grid order), its key and checksum
-    .lock               held (flock) by the one sweep writing the store
+    .lock               held (filelock's lock_descriptor) by the one sweep writing the store
 
 A task file is staged under a temporary name and renamed into place (`rollersim.core.outputs.output_file`), so a
 sweep killed at any instant (SIGKILL included) leaves only whole task files: running it again computes
@@ -21,7 +21,6 @@ store.json was deleted) is not used: `Store.scan` reports it and the sweep compu
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import json
 import os
@@ -30,6 +29,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from filelock import lock_descriptor
 
 from rollersim.core.outputs import atomic_write_text, output_file, remove_leftovers_in
 from rollersim.core.validation import UserError
@@ -96,9 +96,7 @@ class Store:
             self._fd = os.open(p / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
             raise StoreError(f"store {p} cannot be created ({exc.strerror or exc})") from None
-        try:
-            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+        if not lock_descriptor(self._fd, blocking=False):  # flock on POSIX, LockFileEx on Windows
             os.close(self._fd)
             self._fd = None
             raise StoreError(f"store {p} is in use by another sweep; wait for it or choose another --store") from None

@@ -25,7 +25,6 @@ is the turbine's clock, t_settle … t_settle + t.
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import json
 import math
@@ -37,6 +36,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from filelock import lock_descriptor
 
 from rollersim.core.validation import InputError, check_range, check_seed
 
@@ -360,7 +360,7 @@ def cached_loads(spec: LoadSpec, *, progress: Callable[[int, int], None] | None 
     # holder dies), then finds the file written instead of computing it again.
     fd = os.open(path.with_name(f".{path.stem}.gen.lock"), os.O_RDWR | os.O_CREAT, 0o644)
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
+        lock_descriptor(fd)  # portable: flock on POSIX, LockFileEx on Windows
         why = unusable(path, key)
         if why is not None:
             if why != "is missing":

@@ -237,7 +237,7 @@ CLI_CASES = [
     ("zero-mass-ratio", ["--mass-ratio", "0"], None, "--mass-ratio", "(0, 1]"),
     ("re-beyond-x0", ["--freq-ratio", "0.1"], None, "damper.Re", "< x0 = 45 m"),
     ("negative-mu", ["--mu", "-0.1"], None, "--mu", "[0, 1]"),
-    ("smooth-small-eps", ["--friction", "smooth", "--load", "synthetic", "--t-end", "10"], None, "dt = 0.01 s", "eps"),
+    ("smooth-small-eps", ["--friction", "smooth", "--load", "synthetic", "--tmax", "10"], None, "dt = 0.01 s", "eps"),
     ("load-nan", [], ("nan.csv", _nan_at(300)), "f0", "must be finite"),
     ("load-dropped-row", [], ("gap.csv", _drop(500)), "(t)", "uniformly spaced"),
     ("load-dt-too-coarse", [], ("coarse.csv", 0.5), "dt = 0.5 s", "outside the allowed range (0, "),

@@ -50,7 +50,7 @@ def default_run(tmp_path_factory):
     # capsys is function-scoped: capture by hand for a module-scoped run.
     stdout, stderr = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        rc = main(["simulate", "--load", "synthetic", "--t-end", "60", "--out", str(out), "--csv"])
+        rc = main(["simulate", "--load", "synthetic", "--tmax", "60", "--out", str(out), "--csv"])
     return {"rc": rc, "out": out, "stdout": stdout.getvalue(), "stderr": stderr.getvalue()}
 
 
@@ -135,7 +135,7 @@ def test_progress_on_stderr_for_a_long_run(default_run):
 
 
 def test_short_run_prints_no_progress_and_no_csv_by_default(tmp_path, capsys):
-    cap = _run(capsys, "--load", "synthetic", "--t-end", "10", "--out", str(tmp_path / "o"))  # one chunk
+    cap = _run(capsys, "--load", "synthetic", "--tmax", "10", "--out", str(tmp_path / "o"))  # one chunk
     assert cap.err == ""
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [
         ".rollersim-output.json",
@@ -152,7 +152,7 @@ def test_load_file(tmp_path, capsys):
     assert read_load(path).synthetic
     cap = _run(capsys, "--load", str(path), "--out", str(tmp_path / "o"))
     ds = _open(tmp_path / "o" / "controlled.nc")
-    # dt and t_end come from the file (0.005 s, 20 s), not from the --dt/--t-end defaults.
+    # dt and t_end come from the file (0.005 s, 20 s), not from the --dt/--tmax defaults.
     np.testing.assert_allclose(ds["t"].values, rec.t, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(ds["f0"].values, rec.f0)
     assert int(ds.attrs["load_synthetic"]) == 1  # the file's header says synthetic: true
@@ -162,7 +162,7 @@ def test_load_file(tmp_path, capsys):
 
 
 def test_preset_nrel5mw(tmp_path, capsys):
-    cap = _run(capsys, "--preset", "nrel5mw", "--load", "synthetic", "--t-end", "10", "--out", str(tmp_path / "o"))
+    cap = _run(capsys, "--preset", "nrel5mw", "--load", "synthetic", "--tmax", "10", "--out", str(tmp_path / "o"))
     assert "blade nrel5mw: omega0 = 7.015" in cap.out, cap.out
     ds = _open(tmp_path / "o" / "controlled.nc")
     m0, k0, Omega = (float(ds.attrs[f"p_{k}"]) for k in ("m0", "k0", "Omega"))
@@ -179,7 +179,7 @@ def test_cli_run_never_imports_sympy(tmp_path):
     script = textwrap.dedent(f"""
         import sys
         from rollersim.cli.app import main
-        rc = main(["simulate", "--t-end", "10", "--out", {str(tmp_path / "o")!r}])
+        rc = main(["simulate", "--tmax", "10", "--out", {str(tmp_path / "o")!r}])
         assert rc == 0, rc
         bad = sorted(m for m in sys.modules if m == "sympy" or m.startswith(("sympy.", "derive")))
         assert not bad, bad

@@ -37,7 +37,7 @@ def _capture(*args, **kwargs):
 def test_switches_reach_the_run(monkeypatch, tmp_path, argv, expected):
     monkeypatch.setattr(turbine_run, "turbine", _capture)
     CALLS.clear()
-    main(["turbine", "--t", "1", "--out", str(tmp_path / "o.nc"), *argv])  # 1: the stand-in's error
+    main(["turbine", "--tmax", "1", "--out", str(tmp_path / "o.nc"), *argv])  # 1: the stand-in's error
     assert CALLS[0]["aero_options"] == expected
 
 

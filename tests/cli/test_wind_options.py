@@ -68,7 +68,7 @@ def test_unknown_class_and_options_that_do_not_apply(capsys, tmp_path, captured)
 
 
 def test_turbulent_wind_is_the_iec_field_of_class_b_on_the_rotor_grid(capsys, tmp_path, captured):
-    assert main(["turbine", "--wind", "turbulent", "--seed", "5", "--t", "10", "--out", str(tmp_path / "o.nc")]) == 2
+    assert main(["turbine", "--wind", "turbulent", "--seed", "5", "--tmax", "10", "--out", str(tmp_path / "o.nc")]) == 2
     [(args, _)] = captured
     wind = args[0]
     assert isinstance(wind, IECTurbulence)
@@ -129,7 +129,7 @@ def test_deck_inflowwind_tmax_and_dt_are_honoured_and_said(capsys, tmp_path, cap
     assert not any("TMax" in line or "InflowFile" in line for line in err[1:]), err
     # --wind and --t given: the deck's InflowWind and TMax are not used, one warning line each.
     captured.clear()
-    argv = ["turbine", "--deck", str(deck / FST), "--wind", "steady", "--t", "5", "--out", str(tmp_path / "o.nc")]
+    argv = ["turbine", "--deck", str(deck / FST), "--wind", "steady", "--tmax", "5", "--out", str(tmp_path / "o.nc")]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert f"{deck / FST}: TMax = 60 s is not used (the run takes --t)" in err

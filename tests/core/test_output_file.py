@@ -1,6 +1,5 @@
 """The single-file writer of `rollersim.core.outputs`: staged beside the target, renamed in one step."""
 
-import fcntl
 import os
 import signal
 import subprocess
@@ -9,6 +8,7 @@ import textwrap
 import warnings
 
 import pytest
+from filelock import lock_descriptor
 
 from rollersim.core.outputs import OutputError, atomic_write_text, output_file, remove_leftovers_in
 
@@ -111,7 +111,7 @@ def test_a_held_lock_file_is_not_removed(tmp_path):
     lock = tmp_path / ".out.txt.rollersim.lock"
     fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX)  # as a live writer holds it
+        lock_descriptor(fd)  # as a live writer holds it
         assert remove_leftovers_in(tmp_path) == []
         assert lock.exists()
     finally:

@@ -119,7 +119,7 @@ def _cli(*argv):
 @pytest.mark.parametrize("method", ["ipopt", "grid"])
 def test_cli_optimize_json(method, capsys):
     grid = ["--freq-ratio", "0.9:1.0:5", "--mu", "0:0.06:4"] if method == "grid" else ["--starts", "1"]
-    assert _cli("optimize", "--t-end", "60", "--method", method, "--json", *grid) == 0
+    assert _cli("optimize", "--load", "synthetic", "--tmax", "60", "--method", method, "--json", *grid) == 0
     out = json.loads(capsys.readouterr().out)
     for key in ("freq_ratio", "mu", "eta", "Re", "omega_d", "theta_max", "method", "load", "evaluations", "wall_s"):
         assert key in out, key
@@ -131,7 +131,7 @@ def test_cli_optimize_json(method, capsys):
 
 
 def test_cli_optimize_summary(capsys):
-    assert _cli("optimize", "--t-end", "60", "--starts", "1") == 0
+    assert _cli("optimize", "--load", "synthetic", "--tmax", "60", "--starts", "1") == 0
     text = capsys.readouterr().out
     assert "omega_d/omega0 =" in text
     assert "d eta/d mu" in text

@@ -233,8 +233,8 @@ def _cli(*argv):
 
 def test_cli_sweep_writes_and_resumes(tmp_path, capsys):
     out = tmp_path / "fig7"
-    argv = ["sweep", "--mass-ratio", "0.02", "--freq-ratio", "0.9:1.0:3", "--mu", "0:0.04:3", "--t-end", "30",
-            "--out", str(out), "--no-progress"]  # fmt: skip
+    argv = ["sweep", "--mass-ratio", "0.02", "--freq-ratio", "0.9:1.0:3", "--mu", "0:0.04:3", "--tmax", "30",
+            "--load", "synthetic", "--out", str(out), "--no-progress"]  # fmt: skip
     assert _cli(*argv) == 0
     first = capsys.readouterr().out
     assert (out / "sweep.nc").is_file()

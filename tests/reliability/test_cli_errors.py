@@ -22,21 +22,21 @@ BAD = [
     (["simulate", "--load", "synthetic", "--dt", "0"], "--dt = 0 s is outside the allowed range"),
     (["simulate", "--dt", "0"], "--dt = 0 s is outside the allowed range"),
     (["simulate", "--V0", "-1"], "--V0 = -1 m/s is outside the allowed range [3, 25] m/s: it is below"),
-    (["simulate", "--I", "2"], "--I = 2 is outside the allowed range [0, 1]"),
+    (["simulate", "--ti", "2"], "--ti = 2 is outside the allowed range [0, 1]"),
     (["simulate", "--load", "synthetic", "--V0", "12"], "--V0 applies only to turbine loads"),
     (["simulate", "--load", "synthetic", "--f0-part", "total"], "--f0-part applies only to turbine loads"),
     (["bench", "turbine", "--keep", "x"], "--keep applies only to `bench paper`"),
     (["paper", "--only", "fig7_fig8", "--out", "/proc/no/such"], "/proc/no"),
     (["simulate", "--load", "/no/such/load.csv"], "/no/such/load.csv"),
     (["simulate", "--eps", "0.1"], "--eps applies only to --friction smooth"),
-    (["simulate", "--load", "f.csv", "--t-end", "10"], "--t-end applies only to generated loads"),
+    (["simulate", "--load", "f.csv", "--tmax", "10"], "--tmax applies only to generated loads"),
     (["simulate", "--load", "f.csv", "--seed", "2", "--dt", "0.1"], "--dt, --seed apply only to generated loads"),
-    (["simulate", "--load", "f.csv", "--V0", "12", "--I", "0.2"], "--V0, --I apply only to generated loads"),
+    (["simulate", "--load", "f.csv", "--V0", "12", "--ti", "0.2"], "--V0, --ti apply only to generated loads"),
     (
-        ["simulate", "--load", "synthetic", "--dt", "1e-12", "--t-end", "1e-10"],
+        ["simulate", "--load", "synthetic", "--dt", "1e-12", "--tmax", "1e-10"],
         "too fine for the synthetic load's band-pass filter",
     ),
-    (["simulate", "--load", "synthetic", "--dt", "1e-6", "--t-end", "1e7"], "needs about"),
+    (["simulate", "--load", "synthetic", "--dt", "1e-6", "--tmax", "1e7"], "needs about"),
     (["export-c", "--model", "nope"], "nope"),
     (["validate", "nope"], "validate: unknown section(s) nope"),
 ]
@@ -56,7 +56,7 @@ def test_expected_errors_are_one_line_exit_2(capsys, tmp_path, argv, expected):
 
 def test_out_that_is_a_file_is_refused_before_the_computation(capsys, tmp_path):
     (tmp_path / "out").write_text("x")
-    rc, err = _run(capsys, "simulate", "--t-end", "1e6", "--out", str(tmp_path / "out"))
+    rc, err = _run(capsys, "simulate", "--tmax", "1e6", "--out", str(tmp_path / "out"))
     assert rc == 2
     assert err.strip() == f"rollersim: error: {tmp_path / 'out'} exists and is not a folder; choose another --out"
     assert (tmp_path / "out").read_text() == "x"
@@ -100,7 +100,7 @@ def test_warnings_are_one_line_each(capsys, tmp_path):
         "3",
         "--load",
         "synthetic",
-        "--t-end",
+        "--tmax",
         "10",
         "--out",
         str(tmp_path / "o"),

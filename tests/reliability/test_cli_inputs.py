@@ -98,13 +98,13 @@ def _refused(capsys, tmp_path, argv, *expected) -> str:
 # --- 1. seeds -------------------------------------------------------------------------------------------
 
 SEED_COMMANDS = [
-    ["loads", "--t", "2"],
-    ["turbine", "--wind", "turbulent", "--t", "1"],
-    ["simulate", "--t-end", "2"],  # turbine loads, the default
-    ["simulate", "--load", "synthetic", "--t-end", "10"],
-    ["sweep", "--t-end", "10", "--mass-ratio", "0.02", "--freq-ratio", "0.9,1", "--mu", "0.03"],
-    ["optimize", "--t-end", "10", "--method", "grid", "--freq-ratio", "0.9,1", "--mu", "0.03"],
-    ["optimize", "--V0", "15", "--t-end", "2", "--method", "grid", "--freq-ratio", "0.9,1", "--mu", "0.03"],
+    ["loads", "--tmax", "2"],
+    ["turbine", "--wind", "turbulent", "--tmax", "1"],
+    ["simulate", "--tmax", "2"],  # turbine loads, the default
+    ["simulate", "--load", "synthetic", "--tmax", "10"],
+    ["sweep", "--tmax", "10", "--mass-ratio", "0.02", "--freq-ratio", "0.9,1", "--mu", "0.03"],
+    ["optimize", "--tmax", "10", "--method", "grid", "--freq-ratio", "0.9,1", "--mu", "0.03"],
+    ["optimize", "--V0", "15", "--tmax", "2", "--method", "grid", "--freq-ratio", "0.9,1", "--mu", "0.03"],
 ]
 
 
@@ -203,7 +203,7 @@ def test_a_load_folder_is_named_as_a_folder(tmp_path):
 
 # --- 3. every numeric option -----------------------------------------------------------------------------
 
-SWEEP = ["sweep", "--t-end", "10", "--mass-ratio", "0.02", "--mu", "0.03"]
+SWEEP = ["sweep", "--tmax", "10", "--mass-ratio", "0.02", "--mu", "0.03"]
 GRID = ["--method", "grid", "--freq-ratio", "0.9,1", "--mu", "0.03"]
 OPTIONS = [
     # sweep
@@ -217,7 +217,7 @@ OPTIONS = [
     ([*SWEEP, "--mu", "-1", "--freq-ratio", "0.9"], "--mu = -1 is outside the allowed range [0, 1]"),
     ([*SWEEP, "--mass-ratio", "0.02,0", "--freq-ratio", "0.9"], "--mass-ratio = 0 is outside the allowed range (0, 1]"),
     ([*SWEEP, "--x0", "45,100", "--freq-ratio", "0.9"], "--x0 (from the hub centre) = 100 m is outside the allowed"),
-    ([*SWEEP, "--t-end", "-10", "--freq-ratio", "0.9"], "--t-end = -10 s is outside the allowed range [0.01, inf) s"),
+    ([*SWEEP, "--tmax", "-10", "--freq-ratio", "0.9"], "--tmax = -10 s is outside the allowed range [0.01, inf) s"),
     ([*SWEEP, "--dt", "0", "--freq-ratio", "0.9"], "--dt = 0 s is outside the allowed range (0, inf) s"),
     ([*SWEEP, "--dt", "0.5", "--freq-ratio", "0.9"], "--dt = 0.5 s is too coarse for the synthetic load"),
     ([*SWEEP, "--eps", "0", "--freq-ratio", "0.9"], "--eps = 0 rad/s is outside the allowed range (0, inf)"),
@@ -228,23 +228,23 @@ OPTIONS = [
     (["optimize", "--free", "freq_ratio,Re"], "--free = 'freq_ratio,Re'; allowed: distinct names among"),
     (["optimize", "--mass-ratio", "2"], "--mass-ratio = 2 is outside the allowed range (0, 1]"),
     (["optimize", "--x0", "-5"], "--x0 (from the hub centre) = -5 m is outside the allowed range [1.5, 63] m"),
-    (["optimize", "--I", "3", *GRID], "--I = 3 is outside the allowed range [0, 1]"),
-    (["optimize", "--V0", "12", "--load", "x.csv"], "--V0 and --I apply only to turbine loads"),
+    (["optimize", "--ti", "3", *GRID], "--ti = 3 is outside the allowed range [0, 1]"),
+    (["optimize", "--V0", "12", "--load", "x.csv"], "--V0 applies only to generated loads"),
     (["optimize", "--method", "grid", "--mu", "0:0.08:0"], "--mu = '0:0.08:0': N = 0 is outside"),
-    (["optimize", "--dt", "1e-12", "--t-end", "1e-10"], "--dt = 1e-12 s is too fine for the synthetic load"),
+    (["optimize", "--dt", "1e-12", "--tmax", "1e-10"], "--dt = 1e-12 s is too fine for the synthetic load"),
     # simulate
-    (["simulate", "--load", "synthetic", "--t-end", "-1"], "--t-end = -1 s is outside the allowed range [0.01, inf) s"),
-    (["simulate", "--t-end", "0.001"], "--t-end = 0.001 s is outside the allowed range [0.01, inf) s"),
+    (["simulate", "--load", "synthetic", "--tmax", "-1"], "--tmax = -1 s is outside the allowed range [0.01, inf) s"),
+    (["simulate", "--tmax", "0.001"], "--tmax = 0.001 s is outside the allowed range [0.01, inf) s"),
     (["simulate", "--freq-ratio", "0"], "--freq-ratio = 0 is outside the allowed range (0, inf)"),
     (["simulate", "--r", "-1"], "--r = -1 m is outside the allowed range (0, inf) m"),
     (["simulate", "--friction", "smooth", "--eps", "-1"], "--eps = -1 rad/s is outside the allowed range (0, inf)"),
     (["simulate", "--x0", "0", "--x0-origin", "root", "--mu", "2"], "--mu = 2 is outside the allowed range [0, 1]"),
     (["simulate", "--x0", "62", "--x0-origin", "root"], "--x0 (from the blade root) = 62 m is outside the allowed"),
-    (["simulate", "--I", "-0.1"], "--I = -0.1 is outside the allowed range [0, 1]"),
+    (["simulate", "--ti", "-0.1"], "--ti = -0.1 is outside the allowed range [0, 1]"),
     # turbine
     (["turbine", "--wind", "turbulent", "--ti", "5"], "--ti = 5 is outside the allowed range [0, 1]"),
     (["turbine", "--ti", "0.1"], "--ti applies only to --wind turbulent"),
-    (["turbine", "--t", "0"], "--t = 0 s is outside the allowed range (0, inf) s"),
+    (["turbine", "--tmax", "0"], "--tmax = 0 s is outside the allowed range (0, inf) s"),
     (["turbine", "--dt", "-0.01"], "--dt = -0.01 s is outside the allowed range (0, inf) s"),
     (["turbine", "--t-settle", "-1"], "--t-settle = -1 s is outside the allowed range [0, 600] s"),
     (["turbine", "--t-settle", "1e9"], "--t-settle = 1e+09 s is outside the allowed range [0, 600] s"),
@@ -261,11 +261,11 @@ OPTIONS = [
     (["loads", "--t-settle", "-1"], "--t-settle = -1 s is outside the allowed range [0, 600] s"),
     (["loads", "--t-settle", "601"], "--t-settle = 601 s is outside the allowed range [0, 600] s"),
     (["loads", "--dt", "0"], "--dt = 0 s is outside the allowed range (0, inf) s"),
-    (["loads", "--t", "-5"], "--t = -5 s is outside the allowed range (0, inf) s"),
-    (["loads", "--I", "1.5"], "--I = 1.5 is outside the allowed range [0, 1]"),
+    (["loads", "--tmax", "-5"], "--tmax = -5 s is outside the allowed range (0, inf) s"),
+    (["loads", "--ti", "1.5"], "--ti = 1.5 is outside the allowed range [0, 1]"),
     # bench
     (["bench", "sim2dof", "--repeat", "0"], "--repeat = 0 is outside the allowed range [1, inf)"),
-    (["bench", "sim2dof", "--t-end", "-1"], "--t-end = -1 s is outside the allowed range (0, inf) s"),
+    (["bench", "sim2dof", "--tmax", "-1"], "--tmax = -1 s is outside the allowed range (0, inf) s"),
     (["bench", "read-load", "--n-rows", "1"], "--n-rows = 1 is outside the allowed range [2, inf)"),
     (["bench", "read-load", "--n-rows", str(10**15)], "--n-rows 1000000000000000"),
 ]
@@ -360,11 +360,11 @@ def test_no_start_says_why(monkeypatch):
 
 
 V0_COMMANDS = [
-    ["simulate", "--t-end", "2"],
-    ["optimize", "--t-end", "2", *GRID],
-    ["loads", "--t", "2"],
-    ["turbine", "--t", "1"],
-    ["turbine", "--t", "1", "--wind", "turbulent"],
+    ["simulate", "--tmax", "2"],
+    ["optimize", "--tmax", "2", *GRID],
+    ["loads", "--tmax", "2"],
+    ["turbine", "--tmax", "1"],
+    ["turbine", "--tmax", "1", "--wind", "turbulent"],
 ]
 
 

@@ -211,7 +211,7 @@ def test_a_bad_compile_timeout_is_one_line_exit_2(tmp_path):
     # A fresh process on an empty cache: a kernel already compiled in this process would need no compiler.
     env = _env(ROLLERSIM_CC_TIMEOUT="ten", ROLLERSIM_CACHE=str(tmp_path / "cache"))
     proc = subprocess.run(
-        [sys.executable, "-m", "rollersim.cli.app", "simulate", "--load", "synthetic", "--t-end", "1", "--out",
+        [sys.executable, "-m", "rollersim.cli.app", "simulate", "--load", "synthetic", "--tmax", "1", "--out",
          str(tmp_path / "o")],
         env=env, capture_output=True, text=True, check=False, timeout=600,
     )  # fmt: skip
@@ -228,7 +228,7 @@ def test_simulate_with_a_hung_compiler_falls_back_to_the_vm_with_one_warning(tmp
     cc = _hung_compiler(tmp_path)
     env = _env(CC=str(cc), ROLLERSIM_CC_TIMEOUT="2", ROLLERSIM_CACHE=str(tmp_path / "cache"))
     lines = _Lines(
-        _rollersim("simulate", "--load", "synthetic", "--t-end", "10", "--out", str(tmp_path / "o"), env=env)
+        _rollersim("simulate", "--load", "synthetic", "--tmax", "10", "--out", str(tmp_path / "o"), env=env)
     )
     rc, out, err = lines.finish()
     assert rc == 0, err
@@ -250,7 +250,7 @@ def test_a_signal_during_the_compile_ends_the_run_and_its_compiler(tmp_path, sig
     cache = tmp_path / "cache"
     env = _env(CC=str(cc), ROLLERSIM_CACHE=str(cache))  # the default limit, 600 s: the run waits
     lines = _Lines(
-        _rollersim("simulate", "--load", "synthetic", "--t-end", "10", "--out", str(tmp_path / "o"), env=env)
+        _rollersim("simulate", "--load", "synthetic", "--tmax", "10", "--out", str(tmp_path / "o"), env=env)
     )
     lines.wait_for(lambda: _pids(tmp_path))
     rc, _, err, seconds = _signal_and_time(lines, sig)
@@ -286,7 +286,7 @@ def test_a_signal_at_any_moment_ends_the_run_whole_or_not_at_all(tmp_path):
 
     def run(seed: int) -> _Lines:
         return _Lines(
-            _rollersim("simulate", "--load", "synthetic", "--t-end", "30", "--seed", str(seed), "--out", str(out))
+            _rollersim("simulate", "--load", "synthetic", "--tmax", "30", "--seed", str(seed), "--out", str(out))
         )
 
     first = run(0)
@@ -469,8 +469,8 @@ def silent_peer():
 
 
 def _sweep_cli(scheduler: str, out: Path) -> list[str]:
-    return ["sweep", "--mass-ratio", "0.02", "--freq-ratio", "0.9:1.0:3", "--mu", "0:0.04:3", "--t-end", "30",
-            "--no-progress", "--out", str(out), "--scheduler", scheduler]  # fmt: skip
+    return ["sweep", "--mass-ratio", "0.02", "--freq-ratio", "0.9:1.0:3", "--mu", "0:0.04:3", "--tmax", "30",
+            "--load", "synthetic", "--no-progress", "--out", str(out), "--scheduler", scheduler]  # fmt: skip
 
 
 def test_a_web_server_is_no_scheduler_and_fails_within_10_s(problem, tmp_path, web_server):
@@ -602,8 +602,8 @@ def scheduler_process():
 def test_a_scheduler_lost_mid_sweep_is_one_line_and_the_finished_tasks_stay(tmp_path, scheduler_process):
     address, sched = scheduler_process
     out = tmp_path / "o"
-    argv = ["sweep", "--mass-ratio", "0.02", "--freq-ratio", "0.9:1.0:40", "--mu", "0:0.04:40", "--t-end", "200",
-            "--no-progress", "--out", str(out), "--scheduler", address]  # fmt: skip
+    argv = ["sweep", "--mass-ratio", "0.02", "--freq-ratio", "0.9:1.0:40", "--mu", "0:0.04:40", "--tmax", "200",
+            "--load", "synthetic", "--no-progress", "--out", str(out), "--scheduler", address]  # fmt: skip
     lines = _Lines(_rollersim(*argv))
     tasks = tmp_path / "o.store" / "tasks"
     lines.wait_for(lambda: tasks.is_dir() and len(list(tasks.glob("[0-9]*.npz"))) >= 2)

@@ -88,7 +88,7 @@ def test_a_design_that_cannot_be_built_exits_2_with_one_line_before_any_work(
 
 
 def test_x0_5_runs_with_one_warning_line_naming_x0(capsys, tmp_path):
-    rc, stdout, err = _cli(capsys, "--x0", "5", "--load", "synthetic", "--t-end", "20", "--out", str(tmp_path / "o"))
+    rc, stdout, err = _cli(capsys, "--x0", "5", "--load", "synthetic", "--tmax", "20", "--out", str(tmp_path / "o"))
     assert rc == 0, err
     lines = [ln for ln in err.splitlines() if ln.startswith("rollersim: warning:")]
     assert len(lines) == 1, err
@@ -99,7 +99,7 @@ def test_x0_5_runs_with_one_warning_line_naming_x0(capsys, tmp_path):
 
 
 def test_the_default_design_runs_without_any_warning(capsys, tmp_path):
-    rc, stdout, err = _cli(capsys, "--load", "synthetic", "--t-end", "60", "--out", str(tmp_path / "o"))
+    rc, stdout, err = _cli(capsys, "--load", "synthetic", "--tmax", "60", "--out", str(tmp_path / "o"))
     assert rc == 0, err
     assert "warning" not in err
     assert "roller rotations: 0 " in stdout
@@ -289,7 +289,7 @@ def _count_by_hand(theta: np.ndarray) -> int:
 def test_rotations_of_a_turning_roller_match_a_count_by_hand_in_summary_and_netcdf(capsys, tmp_path):
     # x0 = 3 m (κ = 0.90, a warning): on the synthetic load the roller turns over (26 times in 300 s with no load).
     out = tmp_path / "o"
-    rc, stdout, err = _cli(capsys, "--x0", "3", "--load", "synthetic", "--t-end", "200", "--out", str(out))
+    rc, stdout, err = _cli(capsys, "--x0", "3", "--load", "synthetic", "--tmax", "200", "--out", str(out))
     assert rc == 0, err
     with xr.open_dataset(out / "controlled.nc", engine="scipy", decode_timedelta=False) as ds:
         theta, attrs = ds["theta"].values, dict(ds.attrs)

@@ -123,8 +123,8 @@ def test_an_edited_task_file_is_computed_again(problem, reference, tmp_path):
 
 def test_a_truncated_task_file_is_computed_again_from_the_command_line(tmp_path, capsys):
     out = tmp_path / "o"
-    argv = ["sweep", "--mass-ratio", "0.02", "--freq-ratio", "0.9:1.0:4", "--mu", "0:0.06:20", "--t-end", "20",
-            "--out", str(out), "--no-progress"]  # fmt: skip
+    argv = ["sweep", "--mass-ratio", "0.02", "--freq-ratio", "0.9:1.0:4", "--mu", "0:0.06:20", "--tmax", "20",
+            "--load", "synthetic", "--out", str(out), "--no-progress"]  # fmt: skip
     assert main(argv) == 0
     first = xr.load_dataset(out / "sweep.nc", engine="scipy")
     task = Path(f"{out}.store") / "tasks" / "00001.npz"
@@ -259,7 +259,7 @@ def test_another_loads_file_under_this_key_is_regenerated(counted_loads):
 
 
 def test_simulate_on_a_damaged_cached_load_warns_once_and_gives_the_undamaged_result(counted_loads, tmp_path, capsys):
-    argv = ["simulate", "--t-end", "2", "--out", str(tmp_path / "o")]
+    argv = ["simulate", "--tmax", "2", "--out", str(tmp_path / "o")]
     assert main(argv) == 0
     eta = capsys.readouterr().out.splitlines()[-2]
     assert eta.startswith("reduction ratio eta")
@@ -317,7 +317,8 @@ def test_a_huge_sweep_on_the_command_line_exits_2_in_one_line_without_allocating
         sys.exit(main(sys.argv[1:]))
         """
     )
-    argv = ["sweep", "--mu", "0:0.08:1000000000", "--t-end", "20", "--no-progress", "--out", str(tmp_path / "o")]
+    argv = ["sweep", "--load", "synthetic", "--mu", "0:0.08:1000000000", "--tmax", "20", "--no-progress",
+            "--out", str(tmp_path / "o")]  # fmt: skip
     proc = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, check=False,
                           cwd=tmp_path, timeout=300)  # fmt: skip
     assert proc.returncode == 2, proc.stderr
@@ -424,7 +425,7 @@ def test_a_symlinked_file_target_is_replaced_where_it_points(tmp_path):
 
 def test_simulate_into_a_symlinked_out(tmp_path):
     real, link = tmp_path / "real", tmp_path / "link"
-    cmd = [sys.executable, "-m", "rollersim", "simulate", "--load", "synthetic", "--t-end", "5"]
+    cmd = [sys.executable, "-m", "rollersim", "simulate", "--load", "synthetic", "--tmax", "5"]
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     assert subprocess.run([*cmd, "--out", str(real)], capture_output=True, env=env, check=False).returncode == 0
     link.symlink_to(real)
@@ -467,7 +468,7 @@ def test_a_result_the_user_replaced_is_refused_before_the_work(tmp_path, replace
 
 def test_simulate_keeps_a_users_folder_named_like_a_result(tmp_path):
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "rollersim", "simulate", "--load", "synthetic", "--t-end", "5", "--out", str(out)]
+    cmd = [sys.executable, "-m", "rollersim", "simulate", "--load", "synthetic", "--tmax", "5", "--out", str(out)]
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     assert subprocess.run(cmd, capture_output=True, env=env, check=False).returncode == 0
     (out / "controlled.nc").unlink()

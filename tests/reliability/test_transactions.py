@@ -236,7 +236,7 @@ def test_full_disk_while_writing_leaves_nothing_and_keeps_the_old_set(small_tmpf
 
 def test_cli_on_a_full_disk_exits_2_in_one_line(small_tmpfs):
     proc = subprocess.run(
-        _simulate_cmd("--t-end", "60", "--out", str(small_tmpfs / "o")),
+        _simulate_cmd("--tmax", "60", "--out", str(small_tmpfs / "o")),
         capture_output=True,
         text=True,
         check=False,
@@ -267,7 +267,7 @@ def test_concurrent_runs_on_one_target_never_mix_their_files(tmp_path):
     out = tmp_path / "o"
     procs = [
         subprocess.Popen(
-            _simulate_cmd("--seed", str(seed), "--t-end", "300", "--out", str(out)),
+            _simulate_cmd("--seed", str(seed), "--tmax", "300", "--out", str(out)),
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
@@ -316,11 +316,11 @@ def sigint_not_ignored():
 @pytest.mark.parametrize(("sig", "rc"), [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGKILL, -9)])
 def test_signal_mid_run_leaves_the_old_set(tmp_path, sig, rc):
     out = tmp_path / "o"
-    subprocess.run(_simulate_cmd("--t-end", "60", "--out", str(out)), check=True, capture_output=True)
+    subprocess.run(_simulate_cmd("--tmax", "60", "--out", str(out)), check=True, capture_output=True)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     # The VM backend makes a long record last seconds, so that the signal lands mid-computation.
     proc = subprocess.Popen(
-        _simulate_cmd("--t-end", "20000", "--backend", "vm", "--seed", "3", "--out", str(out)),
+        _simulate_cmd("--tmax", "20000", "--backend", "vm", "--seed", "3", "--out", str(out)),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -338,6 +338,6 @@ def test_signal_mid_run_leaves_the_old_set(tmp_path, sig, rc):
         assert err.strip().splitlines()[-1].startswith("rollersim: interrupted")
         assert "Traceback" not in err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
-    subprocess.run(_simulate_cmd("--t-end", "60", "--seed", "1", "--out", str(out)), check=True, capture_output=True)
+    subprocess.run(_simulate_cmd("--tmax", "60", "--seed", "1", "--out", str(out)), check=True, capture_output=True)
     assert _names(tmp_path) == ["o"]  # whatever the killed run left beside the target is gone
     assert sorted(os.listdir(out)) == sorted(before)

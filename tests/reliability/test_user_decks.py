@@ -285,7 +285,7 @@ def test_broken_deck_through_the_cli_exits_2_with_one_line(reference_dir, tmp_pa
     fst = _broken(reference_dir, tmp_path, name, edit)
     out = tmp_path / "run.nc"
     before = _listing(tmp_path)
-    proc = _cli("turbine", "--deck", str(fst), "--t", "1", "--out", str(out))
+    proc = _cli("turbine", "--deck", str(fst), "--tmax", "1", "--out", str(out))
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2, proc.stderr
     assert len(lines) == 1, proc.stderr
@@ -308,7 +308,7 @@ def test_reference_deck_loads_without_warnings_and_reports_what_it_does_not_use(
     assert not caught, [str(w.message) for w in caught]
     assert deck.structure.hub_mass == nrel5mw_turbine().hub_mass
     assert np.array_equal(deck.aero.chord, nrel5mw_aero().chord)
-    notes = ignored_parts(deck, duration="--t", step="--dt", wind="--wind, --V0")
+    notes = ignored_parts(deck, duration="--tmax", step="--dt", wind="--wind, --V0")
     assert (
         notes[0] == f"{reference_dir / FST}: TMax = 60 s and DT = 0.00625 s are not used (the run takes --t and --dt)"
     )

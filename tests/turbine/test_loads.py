@@ -21,7 +21,7 @@ SHORT = {"t": 2.0, "t_settle": 1.0}
 def test_loads_command_writes_f0_and_channels_with_attributes_and_simulate_reads_it(tmp_path, capsys):
     path = tmp_path / "loads.nc"
     # 20 s + 1 s at dt = 0.01 s are 2100 steps, three chunks of 1024: the progress is printed.
-    argv = ["loads", "--V0", "15", "--I", "0.1", "--seed", "1", "--t", "20", "--t-settle", "1", "--out", str(path)]
+    argv = ["loads", "--V0", "15", "--ti", "0.1", "--seed", "1", "--tmax", "20", "--t-settle", "1", "--out", str(path)]
     assert main(argv) == 0
     cap = capsys.readouterr()
     assert "turbine: 100% 3/3 [" in cap.err, cap.err
@@ -137,23 +137,23 @@ def test_a_failed_generation_leaves_no_file(monkeypatch, tmp_path):
 
 
 def test_simulate_default_is_the_turbine_load_and_options_select_it(tmp_path, capsys):
-    assert main(["simulate", "--t-end", "3", "--out", str(tmp_path / "a")]) == 0
+    assert main(["simulate", "--tmax", "3", "--out", str(tmp_path / "a")]) == 0
     out = capsys.readouterr().out
     assert "load: turbine f0 of blade 1 (V0 = 15 m/s, I = 0.1, seed 1)" in out, out
     with xr.open_dataset(tmp_path / "a" / "uncontrolled.nc", engine="scipy") as ds:
         assert int(ds.attrs["load_synthetic"]) == 0
-        assert ds.sizes["t"] == 301  # --t-end 3 at --dt 0.01
+        assert ds.sizes["t"] == 301  # --tmax 3 at --dt 0.01
     assert (
-        main(["simulate", "--V0", "20", "--I", "0.15", "--seed", "2", "--t-end", "3", "--out", str(tmp_path / "b")])
+        main(["simulate", "--V0", "20", "--ti", "0.15", "--seed", "2", "--tmax", "3", "--out", str(tmp_path / "b")])
         == 0
     )
     assert "(V0 = 20 m/s, I = 0.15, seed 2)" in capsys.readouterr().out
-    assert main(["simulate", "--load", "synthetic", "--t-end", "3", "--out", str(tmp_path / "c")]) == 0
+    assert main(["simulate", "--load", "synthetic", "--tmax", "3", "--out", str(tmp_path / "c")]) == 0
     assert "synthetic" in capsys.readouterr().out
 
 
 def test_optimize_on_turbine_loads(capsys):
-    argv = ["optimize", "--V0", "15", "--I", "0.1", "--seed", "1", "--t-end", "20", "--method", "grid"]
+    argv = ["optimize", "--V0", "15", "--ti", "0.1", "--seed", "1", "--tmax", "20", "--method", "grid"]
     assert main([*argv, "--freq-ratio", "0.9,0.95", "--mu", "0.02,0.03", "--json"]) == 0
     opt = json.loads(capsys.readouterr().out)
     assert "turbine f0 of blade 1 (V0 = 15 m/s, I = 0.1, seed 1)" in opt["load"]["label"]

@@ -150,7 +150,7 @@ def _cli(argv):
 
 def test_cli_writes_a_netcdf_that_simulate_reads(tmp_path):
     out = tmp_path / "run.nc"
-    assert _cli(["turbine", "--wind", "steady", "--V0", "15", "--t", "1", "--t-settle", "0", "--out", str(out)]) == 0
+    assert _cli(["turbine", "--wind", "steady", "--V0", "15", "--tmax", "1", "--t-settle", "0", "--out", str(out)]) == 0
     with xr.open_dataset(out, engine="scipy") as ds:
         assert ds["RotSpeed"].attrs["units"] == "rpm"
         assert ds.attrs[cli.COMMAND_ATTR] == "turbine"
@@ -158,11 +158,11 @@ def test_cli_writes_a_netcdf_that_simulate_reads(tmp_path):
     load = rollersim.read_load(out)
     assert load.f0.size == 101
     # A second run replaces its own file; a file rollersim did not write is refused, and left as it was.
-    assert _cli(["turbine", "--t", "1", "--t-settle", "0", "--out", str(out)]) == 0
+    assert _cli(["turbine", "--tmax", "1", "--t-settle", "0", "--out", str(out)]) == 0
     foreign = tmp_path / "notes.nc"
     foreign.write_bytes(b"mine")
     with pytest.raises(OutputError, match="not written by rollersim"):
-        _cli(["turbine", "--t", "1", "--t-settle", "0", "--out", str(foreign)])
+        _cli(["turbine", "--tmax", "1", "--t-settle", "0", "--out", str(foreign)])
     assert foreign.read_bytes() == b"mine"
 
 
@@ -203,7 +203,7 @@ def test_cli_runs_an_openfast_deck_and_refuses_one_missing_a_field(reference_dir
     shutil.copytree(reference_dir, deck)
     out = tmp_path / "deck.nc"
     # The deck's DT and the default wind's shear are set to those of the API run it is compared with.
-    argv = ["turbine", "--t", "0.5", "--t-settle", "0", "--dt", "0.01", "--shear", "0"]
+    argv = ["turbine", "--tmax", "0.5", "--t-settle", "0", "--dt", "0.01", "--shear", "0"]
     argv += ["--deck", str(deck / "NREL-5MW.fst")]
     assert _cli([*argv, "--out", str(out)]) == 0
     shipped = run.turbine(V0, 0.5, t_settle=0.0)
