@@ -115,7 +115,11 @@ def violations(package_dir: Path) -> list[str]:
         stack.append(module)
         for dep in sorted(graph.get(module, ())):
             if state.get(dep) == 1:
-                problems.append("import circle: " + " -> ".join([*stack[stack.index(dep) :], dep]))
+                # Told from its smallest module on, so that the text does not depend on where the walk entered.
+                circle = stack[stack.index(dep) :]
+                k = circle.index(min(circle))
+                circle = circle[k:] + circle[:k]
+                problems.append("import circle: " + " -> ".join([*circle, circle[0]]))
             elif dep in graph and dep not in state:
                 visit(dep, stack)
         stack.pop()
@@ -149,27 +153,25 @@ def _append(path: Path, line: str) -> None:
 
 def test_a_back_import_is_caught(package_copy):
     _append(package_copy / "core" / "validation.py", "from rollersim.cli import app")
-    # The entry point imports validation, so the climb closes a circle too.
+    # The entry point imports validation (to report an error), so the climb closes a circle too.
     assert violations(package_copy) == [
         "rollersim.core.validation (room core) imports rollersim.cli.app of the higher room cli",
-        "import circle: rollersim.core.validation -> rollersim.cli.app -> rollersim.core.validation",
+        "import circle: rollersim.cli.app -> rollersim.core.validation -> rollersim.cli.app",
     ]
 
 
 def test_an_import_of_the_top_level_is_caught(package_copy):
     _append(package_copy / "blade" / "analysis.py", "import rollersim")
-    assert violations(package_copy) == [
-        "rollersim.blade.analysis (room blade) imports the top level rollersim",
-        "import circle: rollersim -> rollersim.blade.analysis -> rollersim",
-    ]
+    # No circle: the top level imports its public names on first use (PEP 562), not at its own import.
+    assert violations(package_copy) == ["rollersim.blade.analysis (room blade) imports the top level rollersim"]
 
 
 def test_a_circle_within_a_room_is_caught(package_copy):
     _append(package_copy / "kernel" / "rk4.py", "from rollersim.kernel.run import run_rk4")
     # run imports rk4 directly and through batched: two circles, nothing else.
     assert violations(package_copy) == [
-        "import circle: rollersim.kernel.rk4 -> rollersim.kernel.run -> rollersim.kernel.batched"
-        " -> rollersim.kernel.rk4",
+        "import circle: rollersim.kernel.batched -> rollersim.kernel.rk4 -> rollersim.kernel.run"
+        " -> rollersim.kernel.batched",
         "import circle: rollersim.kernel.rk4 -> rollersim.kernel.run -> rollersim.kernel.rk4",
     ]
 

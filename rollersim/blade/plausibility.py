@@ -50,6 +50,10 @@ MASS_FRACTION_MAX = 0.10
 #: found the gain beyond m = 0.02 m0 "not worthwhile" (Section 4.1); it adds 1.4 % (x0 = 0.5 L) to 2 % (45 m)
 #: to the root loads.
 MASS_FRACTION_WARN = 0.01
+#: m/m0 above which a design warns: the paper's designs span m/m0 = 0.01–0.05 (Figs. 7 and 9), and the 2-DOF
+#: model (eq. 22) keeps the blade's mode shape and modal stiffness k0 as if the roller did not change them, an
+#: assumption that weakens as the roller's mass grows against the mode's modal mass m0.
+MASS_RATIO_WARN = 0.05
 #: The densest engineering metal, tungsten (kg/m³): no homogeneous roller can be denser.
 DENSITY_MAX = 19_300.0
 #: The smallest peak swing of an optimally tuned roller in the paper (rad, Section 4.1: "0.3 rad to 0.95 rad"):
@@ -141,10 +145,21 @@ def _gravity_findings(blade: BladeModal, damper: RollerDamper) -> list[Finding]:
 
 
 def _mass_findings(blade: BladeModal, damper: RollerDamper) -> list[Finding]:
+    subject = f"damper.m = {damper.m:.4g} kg (m/m0 = {damper.m / blade.m0:.3g})"
+    found = []
+    if damper.m / blade.m0 > MASS_RATIO_WARN:
+        text = (
+            f"more than {MASS_RATIO_WARN:g} of the blade's modal mass m0 = {blade.m0:.4g} kg, beyond the paper's "
+            f"designs (m/m0 = 0.01–0.05, Figs. 7 and 9), where the model's unchanged mode shape and k0 hold"
+        )
+        found.append(Finding("damper.m", subject, text, False))
+    return _blade_mass_findings(blade, damper, subject) + found
+
+
+def _blade_mass_findings(blade: BladeModal, damper: RollerDamper, subject: str) -> list[Finding]:
     if blade.blade_mass is None:
         return []
     share = damper.m / blade.blade_mass
-    subject = f"damper.m = {damper.m:.4g} kg (m/m0 = {damper.m / blade.m0:.3g})"
     of_blade = f"{share:.1%} of the blade's mass ({blade.blade_mass:.4g} kg)"
     if share > MASS_FRACTION_MAX:
         text = f"the roller is {of_blade}, more than the {MASS_FRACTION_MAX:.0%} a blade can carry"
@@ -224,9 +239,10 @@ def design_findings(blade: BladeModal, damper: RollerDamper) -> list[Finding]:
     (`GRAVITY_SHARE_MAX`), a roller heavier than `MASS_FRACTION_MAX` of the blade, a roller denser than
     tungsten, a roller or flywheel wider than the chord or a ball (a cylinder's length) thicker than the section
     at x0, a track of which no arc holds the swing gravity forces. Warnings (merely unusual): a gravity share
-    above `GRAVITY_SHARE_WARN`, a mode shape at x0 under `MIN_MODE_AT_DAMPER`, a roller heavier than
-    `MASS_FRACTION_WARN` of the blade, a track arc shorter than `SWING_MIN`. The bounds on mass and size need the
-    blade's `blade_mass` and `planform` (the presets have both) and are skipped without them.
+    above `GRAVITY_SHARE_WARN`, a mode shape at x0 under `MIN_MODE_AT_DAMPER`, m/m0 above `MASS_RATIO_WARN`, a
+    roller heavier than `MASS_FRACTION_WARN` of the blade, a track arc shorter than `SWING_MIN`. The bounds on
+    the blade's mass and size need its `blade_mass` and `planform` (the presets have both) and are skipped
+    without them.
     """
     found = []
     if abs(blade.a) < MIN_MODE_AT_DAMPER:

@@ -17,6 +17,7 @@ BENCHMARKS = {
     "turbine": "rollersim.bench.turbine:turbine",
     "paper": "rollersim.bench.paper:paper",
     "cli": "rollersim.bench.cli:cli",
+    "first-run": "rollersim.bench.first_run:first_run",
 }
 
 

@@ -99,8 +99,7 @@ OPTIONS: dict[str, Option] = {
     "preset": Option(
         "--preset",
         "blade parameters: paper (the paper's Table 1) or nrel5mw (the NREL 5 MW blade's first edgewise mode)",
-        default="paper",
-        choices=("paper", "nrel5mw"),
+        default="paper",  # no argparse choices: `rollersim.blade.params.preset` refuses others in one line
     ),
     "presets": Option(
         "--preset",

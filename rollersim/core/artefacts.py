@@ -10,16 +10,20 @@ back to CasADi's virtual machine (with a warning) when no C compiler works.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
 import hashlib
+import json
 import math
 import os
 import shlex
 import shutil
 import subprocess
+import sys
 import tempfile
 import threading
+import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +46,15 @@ CFLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=hidden",
 #: on this project's shared 2-core VM at load 5; 600 s is 7.5 times the loaded figure and 30 times the idle
 #: one, so that only a compiler that hangs reaches it, on a slow machine too.
 CC_TIMEOUT_S = 600.0
+#: C source bytes per second of wall time that a compile of this project's generated code gets through with
+#: `CFLAGS` on one core, before this machine has measured its own (`compile_estimate`). Measured on this
+#: project's shared 2-core VM (gcc 12, -O3) at a load of about 13: the blade models' 2-DOF kernels and the
+#: turbine13 chunk; an idle core is 2–4 times faster, so a first estimate errs on the long side.
+COMPILE_RATE_DEFAULT = 20_000.0
+#: The file in the cache that keeps this machine's measured compile rate (bytes/s).
+_RATE_FILE = "compile-rate.json"
+#: Compiles shorter than this (s) are dominated by the compiler's start and do not update the rate.
+_RATE_MIN_S = 1.0
 
 
 class StaleArtefactError(UserError, RuntimeError):
@@ -209,15 +222,20 @@ def _verified(lib: Path) -> bool:
         return False
 
 
-def compile_library(fn: ca.Function) -> Path | None:
+def compile_library(fn: ca.Function, what: str | None = None) -> Path | None:
     """Compile `fn` (CasADi's C of it) into a shared library in the cache; None if impossible (`compile_source`)."""
     cg = ca.CodeGenerator(f"{fn.name()}.c")
     cg.add(fn)
-    return compile_source(fn.name(), cg.dump(), CFLAGS)
+    return compile_source(fn.name(), cg.dump(), CFLAGS, what=what)
 
 
-def compile_source(name: str, text: str, flags: tuple[str, ...], libs: tuple[str, ...] = ("-lm",)) -> Path | None:
+def compile_source(
+    name: str, text: str, flags: tuple[str, ...], libs: tuple[str, ...] = ("-lm",), *, what: str | None = None
+) -> Path | None:
     """Compile C `text` into a shared library in the cache (once per content hash); None if impossible.
+
+    A build (not a cached library) first prints one line on stderr, ``rollersim: compiling the WHAT once
+    (about N s)``, `what` naming it for the user (default `name`) and N the `compile_estimate` of its size.
 
     The library is keyed by the sha256 of the source, the compiler command, the flags and CasADi's version.
     A cached library is verified against the sha256 recorded beside it when it was built, and rebuilt when
@@ -237,14 +255,51 @@ def compile_source(name: str, text: str, flags: tuple[str, ...], libs: tuple[str
     if tuple(cc) in _HUNG:
         return None  # warned when it ran out of time
     try:
-        return _build(name, text, cc, (*flags, *libs), target, timeout)
+        return _build(name, text, cc, (*flags, *libs), target, timeout, what or name)
     except OSError as exc:
         _Fallback.warn(f"the compile cache {cache_dir()} is not usable ({exc.strerror or exc})")
         return None
 
 
-def _build(name: str, text: str, cc: list[str], flags: tuple[str, ...], target: Path, timeout: float) -> Path | None:
+def compile_rate() -> float:
+    """The compile rate of this machine (C source bytes/s), measured by its last long compiles, else the default."""
+    try:
+        rate = float(json.loads((cache_dir() / _RATE_FILE).read_text(encoding="utf-8"))["bytes_per_s"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return COMPILE_RATE_DEFAULT
+    return rate if math.isfinite(rate) and rate > 0 else COMPILE_RATE_DEFAULT
+
+
+def compile_estimate(n_bytes: int) -> float:
+    """The expected wall time (s) of compiling `n_bytes` of C source: size over `compile_rate`."""
+    return n_bytes / compile_rate()
+
+
+def _record_rate(n_bytes: int, seconds: float) -> None:
+    """Keep the rate of a compile of `n_bytes` that took `seconds`, averaged with the one before (halves)."""
+    if seconds < _RATE_MIN_S:
+        return
+    from rollersim.core.outputs import atomic_write_text  # noqa: PLC0415  (outputs needs no compile)
+
+    measured = n_bytes / seconds
+    previous = compile_rate()
+    rate = measured if previous == COMPILE_RATE_DEFAULT else 0.5 * (previous + measured)
+    with contextlib.suppress(OSError):  # unwritable: only the next estimate is the worse for it
+        atomic_write_text(cache_dir() / _RATE_FILE, json.dumps({"bytes_per_s": rate}) + "\n")
+
+
+def _build(
+    name: str, text: str, cc: list[str], flags: tuple[str, ...], target: Path, timeout: float, what: str
+) -> Path | None:
     target.parent.mkdir(parents=True, exist_ok=True)
+    # The first run of a model waits for its compile: say so, once, with the time it will take here.
+    n_bytes = len(text.encode())
+    print(
+        f"rollersim: compiling the {what} once (about {max(1, round(compile_estimate(n_bytes)))} s)",
+        file=sys.stderr,
+        flush=True,
+    )
+    start = time.monotonic()
     with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
         src = Path(tmp) / f"{name}.c"
         src.write_text(text, encoding="utf-8")
@@ -270,6 +325,7 @@ def _build(name: str, text: str, cc: list[str], flags: tuple[str, ...], target: 
         if rc != 0 or not lib.is_file():
             _Fallback.warn(f"compiling {name} with {cc[0]} failed:\n{output[-2000:]}")
             return None
+        _record_rate(n_bytes, time.monotonic() - start)
         side = Path(tmp) / "lib.so.sha256"
         side.write_text(manifest.file_sha256(lib) + "\n", encoding="ascii")
         # Digest first, library second: a reader that finds the library finds its digest too. Both are

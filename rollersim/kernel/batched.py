@@ -408,7 +408,7 @@ def compiled(model: Model, variant: str, lanes: int = LANES, n_sens: int = 0) ->
     src = _source(model, variant, lanes, n_sens)
     flags = BASE_FLAGS + (SIMD_FLAGS + isa_flags() if src.simd else ())
     libs = ("-lmvec", "-lm") if src.simd else ("-lm",)
-    path = artefacts.compile_source(src.name, src.text, flags, libs)
+    path = artefacts.compile_source(src.name, src.text, flags, libs, what=f"{model.name} model")
     if path is None:
         return None
     try:

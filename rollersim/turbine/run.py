@@ -104,11 +104,11 @@ def __getattr__(name: str):
 class _Compiled:
     """A CasADi Function compiled into the cache and called through ctypes, or run in the VM."""
 
-    def __init__(self, fn: ca.Function, backend: str):
+    def __init__(self, fn: ca.Function, backend: str, what: str | None = None):
         self.fn = fn
         self.cfn: CFunction | None = None
         if backend == "compiled":
-            lib = compile_library(fn)
+            lib = compile_library(fn, what)
             self.cfn = load_library(lib, fn.name()) if lib is not None else None
         self.backend = "compiled" if self.cfn is not None else "vm"
 
@@ -132,7 +132,7 @@ def _compiled(c: Coupled, what: str, backend: str) -> _Compiled:
             fn = chunk_function(c)
         else:
             fn = observe_function(c).map(CHUNK, [False, False, False, True, True, True], [False])
-        _COMPILED[key] = _Compiled(fn, backend)
+        _COMPILED[key] = _Compiled(fn, backend, f"{c.model.name} model" + ("" if what == "chunk" else "'s outputs"))
     return _COMPILED[key]
 
 

@@ -75,8 +75,8 @@ def test_default_run_writes_netcdf_with_units(default_run):
     damper = params.RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031)
     assert float(ctl.attrs["p_Re"]) == pytest.approx(damper.Re, rel=1e-15)
     assert float(ctl.attrs["p_mu"]) == 0.031
-    # The load is the documented synthetic one for the defaults (seed 0, dt 0.01, paper's ω0 and Ω).
-    load = synthetic_load(60.0, 0.01, omega0=blade.omega0, Omega=blade.Omega, seed=0)
+    # The load is the documented synthetic one for the defaults (seed 1 as in every command, dt 0.01, paper's ω0, Ω).
+    load = synthetic_load(60.0, 0.01, omega0=blade.omega0, Omega=blade.Omega, seed=1)
     np.testing.assert_array_equal(ctl["f0"].values, load.f0)
 
 

@@ -67,12 +67,16 @@ def test_unknown_class_and_options_that_do_not_apply(capsys, tmp_path, captured)
     assert captured == []
 
 
-def test_turbulent_wind_is_the_iec_field_of_class_b_on_the_rotor_grid(capsys, tmp_path, captured):
-    assert main(["turbine", "--wind", "turbulent", "--seed", "5", "--tmax", "10", "--out", str(tmp_path / "o.nc")]) == 2
-    [(args, _)] = captured
+def test_turbulent_wind_is_the_iec_field_at_the_default_ti_or_a_class_on_the_rotor_grid(capsys, tmp_path, captured):
+    argv = ["turbine", "--wind", "turbulent", "--seed", "5", "--tmax", "10", "--out", str(tmp_path / "o.nc")]
+    assert main(argv) == 2
+    assert main([*argv, "--class", "B"]) == 2
+    [(args, _), (by_class, _)] = captured
     wind = args[0]
     assert isinstance(wind, IECTurbulence)
-    assert (wind.V_hub, wind.turb_class, wind.TI, wind.shear, wind.seed) == (15.0, "B", None, 0.2, 5)
+    # The intensity is --ti's default, the paper's 0.1 as in `loads` and `simulate`; --class B gives IB's NTM.
+    assert (wind.V_hub, wind.TI, wind.shear, wind.seed) == (15.0, 0.1, 0.2, 5)
+    assert (by_class[0].turb_class, by_class[0].TI) == ("B", None)
     assert wind.grid == Grid.rotor(radius=63.0, hub_height=run_module.apex_height(run_module.nrel5mw_turbine()))
     assert wind.duration == pytest.approx(30.0 + 10.0 + 1.0)
 
@@ -83,7 +87,7 @@ def test_a_bts_that_misses_the_rotor_is_one_line_before_any_computation(capsys, 
 
     monkeypatch.setattr(run_module, "build", no_build)
     _refused(capsys, tmp_path, ["turbine", "--wind", str(_bts(tmp_path, 120.0))], "does not cover the rotor")
-    _refused(capsys, tmp_path, ["turbine", "--wind", str(_bts(tmp_path, 130.0))], "the run needs 230.01 s")
+    _refused(capsys, tmp_path, ["turbine", "--wind", str(_bts(tmp_path, 130.0))], "the run needs 630.01 s")
 
 
 @pytest.fixture
@@ -123,7 +127,7 @@ def test_deck_inflowwind_tmax_and_dt_are_honoured_and_said(capsys, tmp_path, cap
     assert (args[1], kwargs["dt"]) == (60.0, 0.00625)  # TMax and DT
     err = capsys.readouterr().err.strip().splitlines()
     assert err[0] == (
-        f"rollersim: note: from {deck / FST}: TMax = 60 s as --t, DT = 0.00625 s as --dt, InflowWind's steady wind "
+        f"rollersim: note: from {deck / FST}: TMax = 60 s as --tmax, DT = 0.00625 s as --dt, InflowWind's steady wind "
         "(HWindSpeed, RefHt, PLExp) as the wind"
     )
     assert not any("TMax" in line or "InflowFile" in line for line in err[1:]), err

@@ -203,7 +203,7 @@ def test_a_load_folder_is_named_as_a_folder(tmp_path):
 
 # --- 3. every numeric option -----------------------------------------------------------------------------
 
-SWEEP = ["sweep", "--tmax", "10", "--mass-ratio", "0.02", "--mu", "0.03"]
+SWEEP = ["sweep", "--load", "synthetic", "--tmax", "10", "--mass-ratio", "0.02", "--mu", "0.03"]
 GRID = ["--method", "grid", "--freq-ratio", "0.9,1", "--mu", "0.03"]
 OPTIONS = [
     # sweep
@@ -231,7 +231,7 @@ OPTIONS = [
     (["optimize", "--ti", "3", *GRID], "--ti = 3 is outside the allowed range [0, 1]"),
     (["optimize", "--V0", "12", "--load", "x.csv"], "--V0 applies only to generated loads"),
     (["optimize", "--method", "grid", "--mu", "0:0.08:0"], "--mu = '0:0.08:0': N = 0 is outside"),
-    (["optimize", "--dt", "1e-12", "--tmax", "1e-10"], "--dt = 1e-12 s is too fine for the synthetic load"),
+    (["optimize", "--load", "synthetic", "--dt", "1e-12", "--tmax", "1e-10"], "--dt = 1e-12 s is too fine for the"),
     # simulate
     (["simulate", "--load", "synthetic", "--tmax", "-1"], "--tmax = -1 s is outside the allowed range [0.01, inf) s"),
     (["simulate", "--tmax", "0.001"], "--tmax = 0.001 s is outside the allowed range [0.01, inf) s"),

@@ -21,6 +21,7 @@ from rollersim.blade.analysis import roller_rotations
 from rollersim.blade.params import Planform, RollerDamper
 from rollersim.blade.plausibility import (
     GRAVITY_SHARE_WARN,
+    MASS_RATIO_WARN,
     check_design,
     check_designs,
     design_findings,
@@ -185,7 +186,7 @@ def test_mass_warns_above_one_percent_of_the_blade_and_is_refused_above_ten():
     blade = rollersim.paper()
     assert blade.blade_mass == pytest.approx(17_609, abs=1)  # ∫μ dx3 of the NREL 5 MW data
     heavy = _tuned(blade, mass_ratio=0.2)  # 260 kg, 1.5 % of the blade: fits (0.40 m ball in 0.54 m)
-    assert _findings(blade, heavy) == [("damper.m", False)]
+    assert _findings(blade, heavy) == [("damper.m", False)] * 2  # of the blade's mass, and of m0: one line
     with pytest.warns(RuntimeWarning, match=r"^damper\.m = 260 kg \(m/m0 = 0\.2\): the roller is 1\.5% of the blade"):
         check_design(blade, heavy)
     too_heavy = RollerDamper.from_layout("ball", 2000.0, 0.3, 2.1, 0.03)  # 11 % of the blade
@@ -195,7 +196,36 @@ def test_mass_warns_above_one_percent_of_the_blade_and_is_refused_above_ten():
 
 def test_mass_is_not_bounded_without_the_blade_mass():
     blade = dataclasses.replace(rollersim.paper(), blade_mass=None)
-    assert _findings(blade, _tuned(blade, mass_ratio=0.2)) == []
+    assert _findings(blade, _tuned(blade, mass_ratio=0.05)) == []
+    # Beyond the paper's m/m0 <= 0.05 the modal-mass warning alone remains: it needs only m0.
+    assert _findings(blade, _tuned(blade, mass_ratio=0.2)) == [("damper.m", False)]
+
+
+@pytest.mark.parametrize("preset", ["paper", "nrel5mw"])
+def test_mass_ratio_warns_beyond_the_papers_designs_at_five_percent_of_the_modal_mass(preset):
+    blade = rollersim.preset(preset)
+    assert _findings(blade, _tuned(blade, mass_ratio=MASS_RATIO_WARN)) == []  # the paper's heaviest, Fig. 9
+    # 0.08 m0 (104 kg on the paper preset) is 0.6 % of the blade's 17.6 t, under MASS_FRACTION_WARN: only m/m0 warns.
+    heavy = _tuned(blade, mass_ratio=0.08)
+    assert _findings(blade, heavy) == [("damper.m", False)]
+    with pytest.warns(RuntimeWarning) as record:
+        check_design(blade, heavy)
+    assert len(record) == 1
+    assert re.match(r"damper\.m = \d+(\.\d+)? kg \(m/m0 = 0\.08\): more than 0\.05 of the blade's modal mass",
+                    str(record[0].message))  # fmt: skip
+
+
+def test_a_heavy_roller_that_fits_runs_with_one_warning_line_for_its_mass(capsys, tmp_path):
+    """Issue 19: an absurd mass ran without a word (0.5 m0 is now refused: `test_a_design_that_cannot_be_built...`).
+
+    0.08 m0 fits (a 0.29-m steel ball in the 0.54-m section at 45 m): it runs, with one line for the mass.
+    """
+    rc, _, err = _cli(capsys, "--mass-ratio", "0.08", "--load", "synthetic", "--tmax", "10",
+                      "--out", str(tmp_path / "o"))  # fmt: skip
+    assert rc == 0, err
+    lines = [line for line in err.splitlines() if line.startswith("rollersim: warning:")]
+    assert len(lines) == 1, err
+    assert lines[0].startswith("rollersim: warning: damper.m = 104 kg (m/m0 = 0.08): more than 0.05 of the blade's")
 
 
 @pytest.mark.parametrize(
