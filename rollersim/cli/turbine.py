@@ -150,10 +150,12 @@ def _wind(args: argparse.Namespace, deck, structure, aero):
 def _damper(args: argparse.Namespace):
     if not args.damper:
         return None
-    from rollersim.blade import params  # noqa: PLC0415
+    from rollersim.blade import params, plausibility  # noqa: PLC0415
 
     blade = params.preset("nrel5mw", x0=args.x0, x0_origin=args.x0_origin)
-    return params.RollerDamper.from_tuning(blade, args.mass_ratio, args.freq_ratio, args.mu)
+    damper = params.RollerDamper.from_tuning(blade, args.mass_ratio, args.freq_ratio, args.mu)
+    plausibility.check_design(blade, damper)  # as `simulate` does: refused, or one warning line per field
+    return damper
 
 
 def _turbine(args: argparse.Namespace) -> int:
@@ -169,8 +171,8 @@ def _turbine(args: argparse.Namespace) -> int:
         deck, structure, aero = _deck(args)
     args.tmax = T_DEFAULT if args.tmax is None else args.tmax
     args.dt = DT_DEFAULT if args.dt is None else args.dt
+    damper = _damper(args)  # a design the blade cannot hold is refused before the wind is made
     wind = _wind(args, deck, structure, aero)
-    damper = _damper(args)
     n_samples = args.tmax / (args.dt_out or args.dt) + 1
     with (
         output_file(args.out, expected_bytes=int(8 * 120 * n_samples), replaceable=_written_by_turbine) as staged,
