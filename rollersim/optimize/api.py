@@ -63,7 +63,7 @@ def resolve_load(
     *,
     t_end: float = 600.0,
     dt: float = 0.01,
-    seed: int = 0,
+    seed: int = 1,  # every command's seed (`rollersim.cli.options.SEED`), the cached turbine loads' too
     x0_origin: str = "hub",
     V0: float | None = None,
     I: float | None = None,  # noqa: E741  (the paper's and the CLI's name of the intensity)
@@ -117,7 +117,7 @@ def optimize(
     mu: str = DEFAULT_MU,
     t_end: float = 600.0,
     dt: float = 0.01,
-    seed: int = 0,
+    seed: int = 1,  # every command's seed (`rollersim.cli.options.SEED`), the cached turbine loads' too
     x0_origin: str = "hub",
     V0: float | None = None,
     I: float | None = None,  # noqa: E741

@@ -129,3 +129,17 @@ def test_version_and_debug_are_in_the_help(capsys):
         app.main(["--version"])
     assert exc.value.code == 0
     assert capsys.readouterr().out.startswith("rollersim ")
+
+
+def test_the_api_takes_the_commands_seed_and_record_length():
+    """`rollersim.optimize` and its load resolver default as the commands do (a sweep of the API and of the CLI
+    on "the turbine load" is one realisation)."""
+    import inspect  # noqa: PLC0415
+
+    from rollersim.optimize.api import optimize, resolve_load  # noqa: PLC0415
+    from rollersim.turbine.loads import DEFAULT_SEED, DEFAULT_T  # noqa: PLC0415
+
+    for f in (optimize, resolve_load):
+        p = inspect.signature(f).parameters
+        assert (p["seed"].default, p["t_end"].default, p["dt"].default) == (options.SEED, options.TMAX, options.DT)
+    assert (DEFAULT_SEED, DEFAULT_T) == (options.SEED, options.TMAX)
