@@ -7,6 +7,7 @@ compile lines it printed (`rollersim.core.artefacts.compile_source`: "compiling 
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -31,9 +32,12 @@ def cold_run(options: list[str]) -> dict:
         before, start = os.times(), time.perf_counter()
         proc = subprocess.run(argv, env=env, capture_output=True, text=True, check=False)
         wall, after = time.perf_counter() - start, os.times()
+        rate = Path(tmp) / "cache" / "compile-rate.json"  # what the run measured (`rollersim.core.artefacts`)
+        measured = json.loads(rate.read_text(encoding="utf-8"))["bytes_per_s"] if rate.is_file() else None
     cpu = (after.children_user - before.children_user) + (after.children_system - before.children_system)
     compiles = [line for line in proc.stderr.splitlines() if line.startswith("rollersim: compiling")]
-    return {"wall_s": wall, "cpu_s": cpu, "compiles": compiles, "rc": proc.returncode, "stderr": proc.stderr}
+    return {"wall_s": wall, "cpu_s": cpu, "compiles": compiles, "rc": proc.returncode, "stderr": proc.stderr,
+            "compile_rate": measured}  # fmt: skip
 
 
 def first_run(quick: bool = False, out: Callable[[str], None] = print) -> dict[str, dict]:
@@ -52,4 +56,6 @@ def first_run(quick: bool = False, out: Callable[[str], None] = print) -> dict[s
             f"on an idle 2-core machine: {verdict} here)")  # fmt: skip
         for line in res["compiles"]:
             out(f"    {line}")
+        if res["compile_rate"] is not None:
+            out(f"    measured compile rate: {res['compile_rate'] / 1e3:.1f} kB of C per second of wall time")
     return results

@@ -46,10 +46,10 @@ CFLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=hidden",
 #: on this project's shared 2-core VM at load 5; 600 s is 7.5 times the loaded figure and 30 times the idle
 #: one, so that only a compiler that hangs reaches it, on a slow machine too.
 CC_TIMEOUT_S = 600.0
-#: C source bytes per second of wall time that a compile of this project's generated code gets through with
-#: `CFLAGS` on one core, before this machine has measured its own (`compile_estimate`). Measured on this
-#: project's shared 2-core VM (gcc 12, -O3) at a load of about 13: the blade models' 2-DOF kernels and the
-#: turbine13 chunk; an idle core is 2–4 times faster, so a first estimate errs on the long side.
+#: C source bytes per second that a compile of this project's generated code gets through with `CFLAGS` on one
+#: core, before this machine has measured its own (`compile_estimate`): turbine13's loop and outputs (about
+#: 1.9 MB of C together) took about 85 s of CPU (gcc, -O3; `rollersim bench first-run`), 22 kB/s. On a loaded
+#: machine the wall time is longer; the rate measured here by the first long compile (wall time) replaces it.
 COMPILE_RATE_DEFAULT = 20_000.0
 #: The file in the cache that keeps this machine's measured compile rate (bytes/s).
 _RATE_FILE = "compile-rate.json"
