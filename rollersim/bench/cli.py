@@ -30,9 +30,7 @@ def child_cpu(argv: list[str]) -> float:
 
 def imported_heavy(argv: list[str]) -> list[str]:
     """The `HEAVY_MODULES` that ``python ARGV`` has imported by the time it exits (``-X importtime``)."""
-    proc = subprocess.run(
-        [sys.executable, "-X", "importtime", *argv], capture_output=True, text=True, check=False
-    )
+    proc = subprocess.run([sys.executable, "-X", "importtime", *argv], capture_output=True, text=True, check=False)
     names = {line.rsplit("|", 1)[-1].strip() for line in proc.stderr.splitlines() if line.startswith("import time")}
     return sorted(m for m in HEAVY_MODULES if m in names)
 

@@ -127,9 +127,7 @@ OPTIONS: dict[str, Option] = {
         why="a grid axis (sweep, optimize --method grid)",
     ),
     "mu": Option("--mu", "rolling-friction coefficient (-)", type=float, default=0.031),
-    "mu_axis": Option(
-        "--mu", f"mu values (-), {_GRID}", default="0:0.08:41", variant_of="mu", why="a grid axis"
-    ),
+    "mu_axis": Option("--mu", f"mu values (-), {_GRID}", default="0:0.08:41", variant_of="mu", why="a grid axis"),
     "x0": Option(
         "--x0",
         "damper position along the blade (m, from the hub centre = rotor apex; from the root with --x0-origin root)",
@@ -144,7 +142,9 @@ OPTIONS: dict[str, Option] = {
         why="a sweep's grid axis",
     ),
     "x0_origin": Option(
-        "--x0-origin", "origin of --x0: hub (the hub centre) or root (the blade root)", default="hub",
+        "--x0-origin",
+        "origin of --x0: hub (the hub centre) or root (the blade root)",
+        default="hub",
         choices=("hub", "root"),
     ),
     "layout": Option("--layout", "roller layout", default="ball", choices=("ball", "cylinder")),
@@ -219,9 +219,7 @@ OPTIONS: dict[str, Option] = {
         old=("--t-end", "--t"),
     ),
     "dt": Option("--dt", "time step and sample interval (s; OpenFAST's DT)", type=float, default_text=f"{DT:g}"),
-    "t_settle": Option(
-        "--t-settle", "start-up simulated first and discarded (s)", type=float, default=T_SETTLE
-    ),
+    "t_settle": Option("--t-settle", "start-up simulated first and discarded (s)", type=float, default=T_SETTLE),
     "dt_out": Option("--dt-out", "output interval (s), a multiple of --dt", type=float, default_text="--dt"),
     # How it runs.
     "backend": Option(
@@ -231,9 +229,7 @@ OPTIONS: dict[str, Option] = {
         choices=("compiled", "vm"),
     ),
     "quick": Option("--quick", "reduced sizes (shorter records, coarser grids), as in CI", action="store_true"),
-    "out": Option(
-        "--out", "output folder, written as one set (nothing half-written)", per_command=True
-    ),
+    "out": Option("--out", "output folder, written as one set (nothing half-written)", per_command=True),
     "out_file": Option(
         "--out",
         "NetCDF file to write",

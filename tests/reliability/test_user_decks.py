@@ -310,7 +310,8 @@ def test_reference_deck_loads_without_warnings_and_reports_what_it_does_not_use(
     assert np.array_equal(deck.aero.chord, nrel5mw_aero().chord)
     notes = ignored_parts(deck, duration="--tmax", step="--dt", wind="--wind, --V0")
     assert (
-        notes[0] == f"{reference_dir / FST}: TMax = 60 s and DT = 0.00625 s are not used (the run takes --t and --dt)"
+        notes[0]
+        == f"{reference_dir / FST}: TMax = 60 s and DT = 0.00625 s are not used (the run takes --tmax and --dt)"
     )
     expected = [
         (FST, "InflowFile = NRELOffshrBsline5MW_InflowWind.dat is not there; the run takes the default wind"),
@@ -347,7 +348,7 @@ def test_cli_warns_once_per_unused_part_after_reading_the_deck(reference_dir, ca
     assert kwargs["turbine"].hub_mass == 56780.0
     assert kwargs["aero"].n_blades == 3
     assert lines[-1] == "rollersim: error: the run was stopped by the test"
-    assert lines[0] == f"rollersim: note: from {reference_dir / FST}: TMax = 60 s as --t, DT = 0.00625 s as --dt"
+    assert lines[0] == f"rollersim: note: from {reference_dir / FST}: TMax = 60 s as --tmax, DT = 0.00625 s as --dt"
     warned = lines[1:-1]
     assert len(warned) == 5, lines
     assert all(line.startswith(f"rollersim: warning: {reference_dir}") for line in warned), lines
