@@ -22,6 +22,7 @@ import importlib
 _NAMES = {
     "BladeModal": "rollersim.blade.params",
     "InputError": "rollersim.core.validation",
+    "LinearTMD": "rollersim.blade.params",
     "LoadRecord": "rollersim.loads.record",
     "RollerDamper": "rollersim.blade.params",
     "SimulationResult": "rollersim.blade.simulate",
@@ -44,6 +45,7 @@ _NAMES = {
 __all__ = [  # the keys of _NAMES
     "BladeModal",
     "InputError",
+    "LinearTMD",
     "LoadRecord",
     "RollerDamper",
     "SimulationResult",

@@ -110,7 +110,7 @@ OPTIONS: dict[str, Option] = {
         variant_of="preset",
         why="the paper's report runs its studies on several presets",
     ),
-    "mass_ratio": Option("--mass-ratio", "roller mass over the blade's modal mass, m/m0 (-)", type=float, default=0.02),
+    "mass_ratio": Option("--mass-ratio", "damper mass over the blade's modal mass, m/m0 (-)", type=float, default=0.02),
     "mass_ratio_axis": Option(
         "--mass-ratio",
         f"m/m0 values (-), {_GRID}",
@@ -286,6 +286,27 @@ OPTIONS: dict[str, Option] = {
         action=argparse.BooleanOptionalAction,
         default=True,
     ),
+    # export-stc.
+    "stc_preset": Option(
+        "--preset",
+        "blade parameters: nrel5mw (its own modal analysis) or paper",
+        default="nrel5mw",
+        variant_of="preset",
+        why="an OpenFAST StC file goes into the NREL 5 MW deck, whose blade the nrel5mw preset analyses",
+    ),
+    "rpm": Option("--rpm", "rotor speed the damper is tuned at (rpm)", type=float, default=12.1),
+    "tmd_freq_ratio": Option(
+        "--freq-ratio",
+        "TMD tuning omega_t/omega0 in operation (-), with --damping-ratio",
+        type=float,
+        default_text="Den Hartog's tuning",
+        variant_of="freq_ratio",
+        why="a linear TMD's tuning, Den Hartog's unless given",
+    ),
+    "damping_ratio": Option(
+        "--damping-ratio", "TMD damping ratio c/(2 m omega_t) (-)", type=float, default_text="Den Hartog's"
+    ),
+    "stc_file": Option("--stc-file", "name of the StC input file", default="Blade_StC.dat"),
     # bench, paper, validate.
     "benchmark": Option("which", "the benchmark to run"),
     "repeat": Option("--repeat", "repetitions; the best is reported", type=int, default=5),
