@@ -153,5 +153,9 @@ def test_readme_commands_parse():
     for argv in commands:
         if argv[0] in RAW_COMMANDS:
             continue  # derive and export-c: run by test_readme_cheap_commands_run_as_written
+        if argv == ["--version"]:  # prints the version and exits 0 from the parser
+            with pytest.raises(SystemExit, match="0"):
+                parser.parse_args(argv)
+            continue
         args = parser.parse_args(argv)
         assert callable(args.run), argv

@@ -6,6 +6,8 @@ import argparse
 import math
 from pathlib import Path
 
+from rollersim.cli import options
+
 
 def register(subparsers) -> None:
     """Add the command to `subparsers`."""
@@ -16,15 +18,8 @@ def register(subparsers) -> None:
         "--damping-ratio are given) as an OpenFAST 4 ServoDyn structural-control input file for blade mounting, "
         "with the ServoDyn lines that switch it on. The stiffness tunes it in operation at the rotor speed.",
     )
-    s.add_argument("--preset", default="nrel5mw", help="blade parameters: nrel5mw (own modal analysis) or paper")
-    s.add_argument("--mass-ratio", type=float, default=0.02, help="m/m0 (-), as the roller's")
-    s.add_argument("--x0", type=float, default=45.0, help="damper position (m)")
-    s.add_argument("--x0-origin", choices=("hub", "root"), default="hub", help="origin of x0")
-    s.add_argument("--rpm", type=float, default=12.1, help="rotor speed the damper is tuned at (rpm)")
-    s.add_argument("--freq-ratio", type=float, default=None, help="omega_t/omega0 in operation (-)")
-    s.add_argument("--damping-ratio", type=float, default=None, help="c/(2 m omega_t) (-)")
-    s.add_argument("--stc-file", default="Blade_StC.dat", help="name of the StC input file")
-    s.add_argument("--out", default="rollersim-stc", help="output folder")
+    options.add(s, "stc_preset", "mass_ratio", "x0", "x0_origin", "rpm", "tmd_freq_ratio", "damping_ratio")
+    options.add(s, "stc_file", "out", out="rollersim-stc")
     s.set_defaults(run=run)
 
 

@@ -9,40 +9,45 @@ import sys
 from contextlib import nullcontext
 from pathlib import Path
 
+from rollersim.cli import options
+
 
 def _add_common(p: argparse.ArgumentParser) -> None:
-    from rollersim.cli.simulate import add_reduced_option  # noqa: PLC0415
+    from rollersim.cli.simulate import add_load_options  # noqa: PLC0415
 
-    p.add_argument(
-        "--preset",
-        default=None,
-        help="blade parameters: paper (Table 1, default) or nrel5mw; not with the consistent reduced model",
-    )
-    add_reduced_option(p)
-    p.add_argument(
-        "--f0-part",
-        choices=("total", "aero"),
-        default=None,
-        help="part of the turbine's f0 (turbine loads): 'total' (default) or 'aero' (the aerodynamic part alone)",
-    )
-    p.add_argument("--x0-origin", choices=("hub", "root"), default="hub", help="origin of x0")
-    p.add_argument("--load", default="synthetic", help="'synthetic' or a CSV (t,f0) / NetCDF load file")
-    p.add_argument("--t-end", type=float, default=600.0, help="duration of the synthetic load (s)")
-    p.add_argument("--dt", type=float, default=0.01, help="time step of the synthetic load (s)")
-    p.add_argument("--seed", type=int, default=None, help="seed of a generated load (default 0 synthetic, 1 turbine)")
+    options.add(p, "preset", "reduced_model", "x0_origin")
+    add_load_options(p)
 
 
-def _check_load_numbers(args: argparse.Namespace, turbine: bool) -> None:
-    """The generated load's numbers, named as typed (`rollersim.cli.simulate.check_generated_load`)."""
-    from rollersim.cli.simulate import check_generated_load  # noqa: PLC0415
-    from rollersim.turbine.loads import DEFAULT_I, DEFAULT_SEED, DEFAULT_V0  # noqa: PLC0415
+def _check_load(args: argparse.Namespace) -> None:
+    """The load options (`rollersim.cli.simulate.check_load_options`), numbers as typed, and the reduced model."""
+    from rollersim.cli.simulate import TURBINE_LOAD, check_generated_load, check_load_options  # noqa: PLC0415
 
-    if not turbine and args.load != "synthetic":
-        return  # a load file sets its own time step and length
-    seed = args.seed if args.seed is not None else (DEFAULT_SEED if turbine else 0)
-    V0, I = getattr(args, "V0", None), getattr(args, "I", None)  # noqa: E741  (sweep has neither)
-    V0, I = (DEFAULT_V0 if V0 is None else V0), (DEFAULT_I if I is None else I)  # noqa: E741
-    check_generated_load("turbine" if turbine else "synthetic", args.dt, args.t_end, seed, V0, I)
+    check_load_options(args)
+    if args.load in (TURBINE_LOAD, "synthetic"):
+        check_generated_load(args.load, args.dt, args.tmax, args.seed, args.V0, args.ti)
+    _check_reduced(args, args.load == TURBINE_LOAD)
+
+
+def _load(args: argparse.Namespace, x0: float, progress=None):
+    """The run's load record and its reduced model (None for the synthetic load and files taken as they are).
+
+    Turbine loads are made as `rollersim simulate` makes them; a turbine run's file has a reduced model too.
+    """
+    from rollersim.cli.simulate import TURBINE_LOAD, turbine_load_spec  # noqa: PLC0415
+    from rollersim.optimize.api import resolve_reduced  # noqa: PLC0415
+
+    if args.load == TURBINE_LOAD:
+        from rollersim.turbine.reduced import turbine_reduced  # noqa: PLC0415
+
+        inputs = turbine_reduced(
+            turbine_load_spec(args), model=args.reduced_model, part=args.f0_part, preset=args.preset,
+            progress=progress,
+        )  # fmt: skip
+        return inputs.excitation, inputs
+    return resolve_reduced(args.load, args.preset, x0, t_end=args.tmax, dt=args.dt, seed=args.seed,
+                           x0_origin=args.x0_origin, reduced_model=args.reduced_model,
+                           f0_part=args.f0_part)  # fmt: skip
 
 
 def _check_reduced(args: argparse.Namespace, turbine: bool) -> None:
@@ -98,17 +103,8 @@ def register(subparsers) -> None:
         "Results go to a store that a killed sweep resumes: run the same command again.",
     )
     _add_common(s)
-    s.add_argument("--mass-ratio", default="0.01,0.02,0.03,0.04", help="m/m0 values (list or START:STOP:N)")
-    s.add_argument("--x0", default="45", help="damper position(s) (m)")
-    s.add_argument("--freq-ratio", default="0.85:1.05:41", help="omega_d/omega0: START:STOP:N or a list")
-    s.add_argument("--mu", default="0:0.08:41", help="friction coefficient: START:STOP:N or a list")
-    s.add_argument("--friction", choices=("sign", "smooth"), default="sign", help="sign(theta_dot) or tanh")
-    s.add_argument("--eps", type=float, default=None, help="tanh smoothing rate (rad/s)")
-    s.add_argument("--out", default="rollersim-sweep", help="output folder (sweep.nc, fig7.png)")
-    s.add_argument("--store", default=None, help="result store (default: OUT.store beside OUT)")
-    s.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="run on a Dask cluster")
-    s.add_argument("--workers", type=int, default=None, help="local threads (default: CPU count)")
-    s.add_argument("--no-progress", action="store_true", help="no progress bar")
+    options.add(s, "mass_ratio_axis", "x0_axis", "freq_ratio_axis", "mu_axis", "friction", "eps")
+    options.add(s, "store", "scheduler", "workers", "no_progress", "out", out="rollersim-sweep")
     s.set_defaults(run=run_sweep)
 
     o = subparsers.add_parser(
@@ -117,37 +113,8 @@ def register(subparsers) -> None:
         description="Maximise eta (eq. 25) over omega_d/omega0 and mu (optionally x0 and m/m0).",
     )
     _add_common(o)
-    o.add_argument(
-        "--model",
-        choices=("2dof", "turbine16"),
-        default="2dof",
-        help="2dof: the 2-DOF blade on a load (default); turbine16: directly on the coupled turbine (grid + search)",
-    )
-    o.add_argument("--V0", type=float, default=None, help="turbine loads' mean wind speed (m/s; selects them)")
-    o.add_argument("--I", type=float, default=None, help="turbine loads' turbulence intensity (-; selects them)")
-    o.add_argument("--mass-ratio", type=float, default=0.02, help="m/m0 (-)")
-    o.add_argument("--x0", type=float, default=45.0, help="damper position (m)")
-    o.add_argument("--method", choices=("ipopt", "grid"), default=None, help="2dof: ipopt (default) or grid")
-    o.add_argument("--free", default=None, help="IPOPT's free variables among freq_ratio,mu,x0,mass_ratio")
-    o.add_argument(
-        "--theta-max",
-        type=float,
-        default=None,
-        help="2dof: constraint max|theta| <= THETA_MAX (rad); turbine16: the track's half arc, beyond it a design "
-        "is flagged (default: the arc that fits in the chord)",
-    )
-    o.add_argument("--starts", type=int, default=None, help="IPOPT starts (local maxima of a coarse scan; default 3)")
-    o.add_argument(
-        "--freq-ratio", default=None, help="grid axis of omega_d/omega0 (default 0.85:1.05:41; turbine16 9 points)"
-    )
-    o.add_argument("--mu", default=None, help="grid axis of mu (default 0:0.08:41, turbine16 0:0.08:9)")
-    o.add_argument("--objective", default=None, help="turbine16: edge_std (default), total_std, max, del")
-    o.add_argument("--turbulence", default=None, help="turbine16: the field, iec (default) or paper")
-    o.add_argument("--start", default=None, metavar="FR,MU", help="turbine16: search start (default: 2-DOF optimum)")
-    o.add_argument("--store", default=None, help="turbine16: folder of the resumable result stores")
-    o.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="turbine16: run on a Dask cluster")
-    o.add_argument("--workers", type=int, default=None, help="turbine16: local threads (default: CPU count)")
-    o.add_argument("--json", action="store_true", help="print one JSON object")
+    options.add(o, "opt_model", "mass_ratio", "x0", "method", "free", "theta_max", "starts")
+    options.add(o, "freq_ratio_opt_axis", "mu_opt_axis", "objective", "start", "store", "scheduler", "workers", "json")
     o.set_defaults(run=run_optimize)
 
 
@@ -157,7 +124,6 @@ def run_sweep(args: argparse.Namespace) -> int:
     from rollersim.core.progress import Progress  # noqa: PLC0415
     from rollersim.core.validation import InputError, check_int, check_range  # noqa: PLC0415
     from rollersim.optimize import sweep as sw  # noqa: PLC0415  (keeps `rollersim --help` instant)
-    from rollersim.optimize.api import resolve_reduced  # noqa: PLC0415
     from rollersim.optimize.problem import Problem  # noqa: PLC0415
 
     # Every number first, named as typed; then the load, the problem and the time-step checks of `sw.sweep`.
@@ -171,15 +137,11 @@ def run_sweep(args: argparse.Namespace) -> int:
     if args.scheduler is not None:  # refused before anything computes
         # A command cannot reach an in-process (inproc://) cluster: it lives in another process.
         sw.check_scheduler(args.scheduler, "--scheduler", in_process=False)
-    _check_load_numbers(args, turbine=args.load == "turbine")
-    _check_reduced(args, args.load == "turbine")
+    _check_load(args)
     grid = sw.Grid(**_axes(args, sw.DIMS))
     _check_synthetic_dt(args)
     with nullcontext() if args.no_progress else Progress("turbine loads") as report:
-        load, reduced = resolve_reduced(args.load, args.preset, grid.x0[0], t_end=args.t_end, dt=args.dt,
-                                        seed=0 if args.seed is None else args.seed, x0_origin=args.x0_origin,
-                                        progress=report, reduced_model=args.reduced_model,
-                                        f0_part=args.f0_part)  # fmt: skip
+        load, reduced = _load(args, grid.x0[0], progress=report)
     eps = {} if args.eps is None else {"eps": args.eps}
     preset = args.preset if reduced is None else reduced.preset
     problem = Problem(preset, load, friction=args.friction, x0_origin=args.x0_origin, reduced=reduced, **eps)
@@ -218,6 +180,7 @@ def _fmt(v: float | None, spec: str = ".4g") -> str:
 def run_optimize(args: argparse.Namespace) -> int:
     """``rollersim optimize``: print the optimum (JSON with --json)."""
     from rollersim.cli.simulate import check_x0  # noqa: PLC0415
+    from rollersim.core.progress import Progress  # noqa: PLC0415
     from rollersim.core.validation import InputError, check_int, check_range  # noqa: PLC0415
     from rollersim.optimize.api import optimize  # noqa: PLC0415
     from rollersim.optimize.ipopt import SCAN_POINTS  # noqa: PLC0415
@@ -234,11 +197,6 @@ def run_optimize(args: argparse.Namespace) -> int:
     args.freq_ratio = args.freq_ratio or "0.85:1.05:41"
     args.mu = args.mu or "0:0.08:41"
     free = tuple(v.strip() for v in args.free.split(",") if v.strip())
-    # --V0 or --I select the turbine loads (`rollersim.turbine.loads`); otherwise --load, default synthetic.
-    turbine = args.load == "turbine" or (args.load == "synthetic" and (args.V0 is not None or args.I is not None))
-    if (args.V0 is not None or args.I is not None) and not turbine:
-        raise InputError(f"--V0 and --I apply only to turbine loads (--load turbine), not --load {args.load}")
-    seed = args.seed if args.seed is not None else (1 if turbine else 0)
     # Every number first, named as typed: a turbine load may take minutes to generate.
     check_range("--mass-ratio", args.mass_ratio, 0, 1, lo_open=True)
     check_x0(args.x0, args.x0_origin)
@@ -251,29 +209,22 @@ def run_optimize(args: argparse.Namespace) -> int:
         check_int("--starts", args.starts, 1, SCAN_POINTS**2)
     else:
         _axes(args, ("freq_ratio", "mu"))
-    _check_load_numbers(args, turbine)
-    _check_reduced(args, turbine)
-    if not turbine:
-        _check_synthetic_dt(args)
+    _check_load(args)
+    _check_synthetic_dt(args)
+    with Progress("turbine loads") as report:
+        load, reduced = _load(args, args.x0, progress=report)
     opt = optimize(
         args.preset,
         args.mass_ratio,
         args.x0,
-        "turbine" if turbine else args.load,
+        load if reduced is None else reduced,
         method=args.method,
         free=free,
         theta_max=args.theta_max,
         n_starts=args.starts,
         freq_ratio=args.freq_ratio,
         mu=args.mu,
-        t_end=args.t_end,
-        dt=args.dt,
-        seed=seed,
         x0_origin=args.x0_origin,
-        V0=args.V0,
-        I=args.I,
-        reduced_model=args.reduced_model,
-        f0_part=args.f0_part,
     )
     if args.json:
         print(json.dumps(opt.as_json(), allow_nan=False))
@@ -308,7 +259,6 @@ def run_optimize(args: argparse.Namespace) -> int:
 #: Options of ``optimize --model turbine16`` only, by their dest.
 _COUPLED_ONLY = {
     "--objective": "objective",
-    "--turbulence": "turbulence",
     "--start": "start",
     "--store": "store",
     "--scheduler": "scheduler",
@@ -316,6 +266,15 @@ _COUPLED_ONLY = {
 }
 #: Options of the 2-DOF optimiser that ``--model turbine16`` refuses (their dest), and their defaults.
 _TWO_DOF_ONLY = {"--method": "method", "--free": "free", "--starts": "starts"}
+#: Options of the 2-DOF optimiser's load that ``--model turbine16`` refuses (their dest): it runs the turbine itself.
+_LOAD_ONLY = {
+    "--load": "load",
+    "--wind": "wind",
+    "--shear": "shear",
+    "--f0-part": "f0_part",
+    "--reduced-model": "reduced_model",
+    "--preset": "preset",
+}
 
 
 def _parse_start(text: str) -> tuple[float, float]:
@@ -331,6 +290,7 @@ def _parse_start(text: str) -> tuple[float, float]:
 
 def run_optimize_coupled(args: argparse.Namespace) -> int:
     """``rollersim optimize --model turbine16``: grid and local search on the coupled turbine; print both optima."""
+    from rollersim.cli.simulate import check_generated_load, check_load_options  # noqa: PLC0415
     from rollersim.core.validation import InputError, check_int, check_range  # noqa: PLC0415
     from rollersim.optimize import coupled as cp  # noqa: PLC0415
     from rollersim.optimize import sweep as sw  # noqa: PLC0415
@@ -338,10 +298,9 @@ def run_optimize_coupled(args: argparse.Namespace) -> int:
 
     # Every option first, named as typed: the grid runs for minutes.
     given = [o for o, v in _TWO_DOF_ONLY.items() if getattr(args, v) is not None]
-    if args.load != "synthetic":
-        given.append("--load")
-    if args.preset != "paper" or args.x0_origin != "hub":
-        given.append("--preset" if args.preset != "paper" else "--x0-origin")
+    given += [o for o, v in _LOAD_ONLY.items() if getattr(args, v) is not None]
+    if args.x0_origin != "hub":
+        given.append("--x0-origin")
     if given:
         raise InputError(
             f"{given[0]} does not apply to --model turbine16 (the turbine's own blade, the nrel5mw preset, x0 from "
@@ -370,17 +329,15 @@ def run_optimize_coupled(args: argparse.Namespace) -> int:
     if args.theta_max is not None:
         check_range("--theta-max", args.theta_max, 0, 3.141592653589793, lo_open=True, unit="rad")
     check_range("--mass-ratio", args.mass_ratio, 0, 1, lo_open=True)
-    _check_load_numbers(args, turbine=True)
-    turbulence = args.turbulence or "iec"
-    if turbulence not in ("iec", "paper"):
-        raise InputError(f"--turbulence = {turbulence!r}; allowed: iec, paper")
+    check_load_options(args)  # the turbine field's defaults: --tmax, --dt, --seed, --V0, --ti
+    check_generated_load("turbine", args.dt, args.tmax, args.seed, args.V0, args.ti)
     problem = cp.CoupledProblem(
-        V0=15.0 if args.V0 is None else args.V0,
-        I=0.1 if args.I is None else args.I,
-        seed=1 if args.seed is None else args.seed,
-        t=args.t_end,
+        V0=args.V0,
+        I=args.ti,
+        seed=args.seed,
+        t=args.tmax,
         dt=args.dt,
-        turbulence=turbulence,
+        turbulence=args.turbulence or "iec",
         mass_ratio=args.mass_ratio,
         x0=args.x0,
         theta_max=args.theta_max,

@@ -63,7 +63,7 @@ def resolve_load(
     *,
     t_end: float = 600.0,
     dt: float = 0.01,
-    seed: int = 0,
+    seed: int = 1,  # every command's seed (`rollersim.cli.options.SEED`), the cached turbine loads' too
     x0_origin: str = "hub",
     V0: float | None = None,
     I: float | None = None,  # noqa: E741  (the paper's and the CLI's name of the intensity)
@@ -113,10 +113,15 @@ def resolve_reduced(
     reports). A loads NetCDF file of a turbine run (`rollersim loads`, `rollersim turbine`) likewise. Their
     reduced model is `reduced_model` (default ``"consistent"``, `rollersim.turbine.reduced`), on `f0_part` of
     f0 (default `rollersim.turbine.loads.DEFAULT_PART`, the whole f0). ``"synthetic"``, a CSV or another NetCDF
-    file, or a record: the record as it is, and None (the preset's blade).
+    file, or a record: the record as it is, and None (the preset's blade). A `ReducedInputs`: its excitation and
+    itself.
     """
     from rollersim.turbine import reduced as rd  # noqa: PLC0415  (CasADi turbine only when asked)
 
+    if isinstance(load, rd.ReducedInputs):  # resolved already (the command line's own load options)
+        if reduced_model is not None or f0_part is not None:
+            raise InputError("reduced_model and f0_part are those of the ReducedInputs given as the load")
+        return load.excitation, load
     if isinstance(load, LoadRecord):
         if reduced_model is not None or f0_part is not None:
             raise InputError("reduced_model and f0_part apply only to turbine loads, not to a LoadRecord")
@@ -170,7 +175,7 @@ def optimize(
     mu: str = DEFAULT_MU,
     t_end: float = 600.0,
     dt: float = 0.01,
-    seed: int = 0,
+    seed: int = 1,  # every command's seed (`rollersim.cli.options.SEED`), the cached turbine loads' too
     x0_origin: str = "hub",
     V0: float | None = None,
     I: float | None = None,  # noqa: E741
@@ -189,7 +194,7 @@ def optimize(
         m/m0 (-), in (0, 1); a start value when free.
     x0 : float
         Damper position (m, from `x0_origin`); a start value when free.
-    load : LoadRecord, "synthetic" or path
+    load : LoadRecord, ReducedInputs, "synthetic" or path
         f0(t) (N); ``"synthetic"`` is the seeded stand-in of `rollersim.synthetic_load` (`t_end`, `dt`,
         `seed`); ``"turbine"`` the 13-DOF turbine's load in turbulence at `V0` (m/s) and `I` (-) with
         `seed`, `t_end`, `dt` (`resolve_load`, cached).

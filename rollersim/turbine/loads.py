@@ -25,7 +25,6 @@ is the turbine's clock, t_settle … t_settle + t.
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import json
 import math
@@ -37,6 +36,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from filelock import lock_descriptor
 
 from rollersim.core.validation import InputError, check_range, check_seed
 
@@ -127,9 +127,9 @@ class LoadSpec:
             object.__setattr__(self, "wind_file", str(Path(self.wind_file).resolve()))
             object.__setattr__(self, "V0", read_bts(self.wind_file).u_hub)
         check_wind_speed("--V0", self.V0)
-        check_range("--I", self.I, 0, 1)
+        check_range("--ti", self.I, 0, 1)
         object.__setattr__(self, "seed", check_seed("--seed", self.seed))
-        check_range("--t", self.t, 0, lo_open=True, hi_open=True, unit="s")
+        check_range("--tmax", self.t, 0, lo_open=True, hi_open=True, unit="s")
         check_range("--dt", self.dt, 0, lo_open=True, hi_open=True, unit="s")
         if self.t_settle is None:
             object.__setattr__(self, "t_settle", T_SETTLE)
@@ -370,7 +370,7 @@ def cached_loads(spec: LoadSpec, *, progress: Callable[[int, int], None] | None 
     # holder dies), then finds the file written instead of computing it again.
     fd = os.open(path.with_name(f".{path.stem}.gen.lock"), os.O_RDWR | os.O_CREAT, 0o644)
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
+        lock_descriptor(fd)  # portable: flock on POSIX, LockFileEx on Windows
         why = unusable(path, key)
         if why is not None:
             if why != "is missing":

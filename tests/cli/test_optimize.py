@@ -22,7 +22,7 @@ BAD = [
     (["--model", "turbine16", "--theta-max", "4"], "--theta-max = 4 rad is outside the allowed range"),
     (["--model", "turbine16", "--workers", "0"], "--workers = 0 is outside the allowed range [1, inf)"),
     (["--model", "turbine16", "--V0", "30"], "--V0 = 30 m/s is outside the allowed range [3, 25] m/s"),
-    (["--model", "turbine16", "--turbulence", "kaimal"], "--turbulence = 'kaimal'; allowed: iec, paper"),
+    (["--model", "turbine16", "--turbulence", "kaimal"], "argument --turbulence: invalid choice: 'kaimal'"),
     (["--model", "turbine16", "--scheduler", "http://127.0.0.1:8787"], "is a web address"),
     (["--objective", "del"], "--objective applies only to --model turbine16"),
     (["--store", "s"], "--store applies only to --model turbine16"),
@@ -32,7 +32,10 @@ BAD = [
 @pytest.mark.parametrize(("argv", "expected"), BAD, ids=[" ".join(a) for a, _ in BAD])
 def test_bad_options_are_refused_in_one_line_before_any_run(capsys, monkeypatch, argv, expected):
     monkeypatch.setattr(cp, "optimize_coupled", _never)
-    rc = main(["optimize", *argv])
+    try:
+        rc = main(["optimize", *argv])
+    except SystemExit as stop:  # argparse's own refusals (choices) exit from the parser
+        rc = stop.code
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2, err
     assert len(err) == 1, err

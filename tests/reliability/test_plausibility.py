@@ -21,6 +21,7 @@ from rollersim.blade.analysis import roller_rotations
 from rollersim.blade.params import Planform, RollerDamper
 from rollersim.blade.plausibility import (
     GRAVITY_SHARE_WARN,
+    MASS_RATIO_WARN,
     check_design,
     check_designs,
     design_findings,
@@ -92,7 +93,7 @@ def test_a_design_that_cannot_be_built_exits_2_with_one_line_before_any_work(
 
 
 def test_x0_5_runs_with_one_warning_line_naming_x0(capsys, tmp_path):
-    rc, stdout, err = _cli(capsys, "--x0", "5", "--load", "synthetic", "--t-end", "20", "--out", str(tmp_path / "o"))
+    rc, stdout, err = _cli(capsys, "--x0", "5", "--load", "synthetic", "--tmax", "20", "--out", str(tmp_path / "o"))
     assert rc == 0, err
     lines = [ln for ln in err.splitlines() if ln.startswith("rollersim: warning:")]
     assert len(lines) == 1, err
@@ -103,7 +104,7 @@ def test_x0_5_runs_with_one_warning_line_naming_x0(capsys, tmp_path):
 
 
 def test_the_default_design_runs_without_any_warning(capsys, tmp_path):
-    rc, stdout, err = _cli(capsys, "--load", "synthetic", "--t-end", "60", "--out", str(tmp_path / "o"))
+    rc, stdout, err = _cli(capsys, "--load", "synthetic", "--tmax", "60", "--out", str(tmp_path / "o"))
     assert rc == 0, err
     assert "warning" not in err
     assert "roller rotations: 0 " in stdout
@@ -189,7 +190,7 @@ def test_mass_warns_above_one_percent_of_the_blade_and_is_refused_above_ten():
     blade = rollersim.paper()
     assert blade.blade_mass == pytest.approx(17_609, abs=1)  # ∫μ dx3 of the NREL 5 MW data
     heavy = _tuned(blade, mass_ratio=0.2)  # 260 kg, 1.5 % of the blade: fits (0.40 m ball in 0.54 m)
-    assert _findings(blade, heavy) == [("damper.m", False)]
+    assert _findings(blade, heavy) == [("damper.m", False)] * 2  # of the blade's mass, and of m0: one line
     with pytest.warns(RuntimeWarning, match=r"^damper\.m = 260 kg \(m/m0 = 0\.2\): the roller is 1\.5% of the blade"):
         check_design(blade, heavy)
     too_heavy = RollerDamper.from_layout("ball", 2000.0, 0.3, 2.1, 0.03)  # 11 % of the blade
@@ -199,7 +200,36 @@ def test_mass_warns_above_one_percent_of_the_blade_and_is_refused_above_ten():
 
 def test_mass_is_not_bounded_without_the_blade_mass():
     blade = dataclasses.replace(rollersim.paper(), blade_mass=None)
-    assert _findings(blade, _tuned(blade, mass_ratio=0.2)) == []
+    assert _findings(blade, _tuned(blade, mass_ratio=0.05)) == []
+    # Beyond the paper's m/m0 <= 0.05 the modal-mass warning alone remains: it needs only m0.
+    assert _findings(blade, _tuned(blade, mass_ratio=0.2)) == [("damper.m", False)]
+
+
+@pytest.mark.parametrize("preset", ["paper", "nrel5mw"])
+def test_mass_ratio_warns_beyond_the_papers_designs_at_five_percent_of_the_modal_mass(preset):
+    blade = rollersim.preset(preset)
+    assert _findings(blade, _tuned(blade, mass_ratio=MASS_RATIO_WARN)) == []  # the paper's heaviest, Fig. 9
+    # 0.08 m0 (104 kg on the paper preset) is 0.6 % of the blade's 17.6 t, under MASS_FRACTION_WARN: only m/m0 warns.
+    heavy = _tuned(blade, mass_ratio=0.08)
+    assert _findings(blade, heavy) == [("damper.m", False)]
+    with pytest.warns(RuntimeWarning) as record:
+        check_design(blade, heavy)
+    assert len(record) == 1
+    assert re.match(r"damper\.m = \d+(\.\d+)? kg \(m/m0 = 0\.08\): more than 0\.05 of the blade's modal mass",
+                    str(record[0].message))  # fmt: skip
+
+
+def test_a_heavy_roller_that_fits_runs_with_one_warning_line_for_its_mass(capsys, tmp_path):
+    """Issue 19: an absurd mass ran without a word (0.5 m0 is now refused: `test_a_design_that_cannot_be_built...`).
+
+    0.08 m0 fits (a 0.29-m steel ball in the 0.54-m section at 45 m): it runs, with one line for the mass.
+    """
+    rc, _, err = _cli(capsys, "--mass-ratio", "0.08", "--load", "synthetic", "--tmax", "10",
+                      "--out", str(tmp_path / "o"))  # fmt: skip
+    assert rc == 0, err
+    lines = [line for line in err.splitlines() if line.startswith("rollersim: warning:")]
+    assert len(lines) == 1, err
+    assert lines[0].startswith("rollersim: warning: damper.m = 104 kg (m/m0 = 0.08): more than 0.05 of the blade's")
 
 
 @pytest.mark.parametrize(
@@ -293,7 +323,7 @@ def _count_by_hand(theta: np.ndarray) -> int:
 def test_rotations_of_a_turning_roller_match_a_count_by_hand_in_summary_and_netcdf(capsys, tmp_path):
     # x0 = 3 m (κ = 0.90, a warning): on the synthetic load the roller turns over (26 times in 300 s with no load).
     out = tmp_path / "o"
-    rc, stdout, err = _cli(capsys, "--x0", "3", "--load", "synthetic", "--t-end", "200", "--out", str(out))
+    rc, stdout, err = _cli(capsys, "--x0", "3", "--load", "synthetic", "--tmax", "200", "--out", str(out))
     assert rc == 0, err
     with xr.open_dataset(out / "controlled.nc", engine="scipy", decode_timedelta=False) as ds:
         theta, attrs = ds["theta"].values, dict(ds.attrs)
