@@ -3,10 +3,11 @@
 Figures, each measured in this one run: the wall and CPU time of the compiled time loop alone (the fastest
 of `REPEATS` timings, interleaved between the models) and of the whole run (initialisation, loop, output
 channels), the real-time factor (simulated over wall seconds; the CPU figure is what one unshared core
-gives), the C compile time of the loop and the output function in a fresh cache and their reuse from the
-cache, the loading of the generated artefacts (the cached derivation), and, unless `quick`, the cold
-derivation of turbine16 by `derive.emit` in a subprocess (SymPy stays out of this process), and the cost of
-each aerodynamic switch (`rollersim.turbine.unsteady.AeroOptions`): turbine16's loop CPU time with that switch
+gives), the C compile time of the loop and the output function in a fresh cache (with the structure's own
+library, and then for a second set of aerodynamic switches, which reuses it) and their reuse from the cache,
+the loading of the generated artefacts (the cached derivation), and, unless `quick`, the cold derivation of
+turbine16 by `derive.emit` in a subprocess (SymPy stays out of this process), and the cost of each
+aerodynamic switch (`rollersim.turbine.unsteady.AeroOptions`): turbine16's loop CPU time with that switch
 alone on, and with the default set, as a ratio to the loop with every switch off, timed interleaved in this run.
 """
 
@@ -112,29 +113,48 @@ def _row(name: str, case: tuple, loops: list, t_sim: float, dt: float, out: Call
     return row
 
 
-def _compile_cold(out: Callable[[str], None]) -> float:
-    """Compile the turbine16 loop and output Functions into an empty cache (s)."""
+def _compile_cold(out: Callable[[str], None]) -> dict:
+    """Compile the turbine16 loop and output Functions into an empty cache (s), then those of a second switch set.
+
+    The first compile includes the structure's own library (`rollersim.turbine.run._structure_library`); the
+    second set (every aerodynamic switch off) reuses it, as every further loop of a session does.
+    """
     from rollersim.blade import params  # noqa: PLC0415
     from rollersim.turbine.coupled import build  # noqa: PLC0415
-    from rollersim.turbine.run import _compiled  # noqa: PLC0415
+    from rollersim.turbine.run import _compiled, _structure_library  # noqa: PLC0415
+    from rollersim.turbine.unsteady import AeroOptions  # noqa: PLC0415
 
     old = os.environ.get("ROLLERSIM_CACHE")
+    figures = {}
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["ROLLERSIM_CACHE"] = tmp
         try:
             blade = params.preset("nrel5mw", x0=45.0, x0_origin="hub")
-            c = build(15.0, damper=params.RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031))
-            wall = time.perf_counter()
-            _compiled(c, "chunk", "compiled")
-            _compiled(c, "observe", "compiled")
-            seconds = time.perf_counter() - wall
+            damper = params.RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031)
+            for what, options in (("defaults", None), ("all off", AeroOptions("frozen", "off", 4.0, False, False))):
+                c = build(15.0, damper=damper, aero_options=options)
+                wall = time.perf_counter()
+                if not figures:
+                    _structure_library(c)
+                    figures["structure_s"] = time.perf_counter() - wall
+                _compiled(c, "chunk", "compiled")
+                _compiled(c, "observe", "compiled")
+                figures[what] = time.perf_counter() - wall
         finally:
             if old is None:
                 os.environ.pop("ROLLERSIM_CACHE", None)
             else:
                 os.environ["ROLLERSIM_CACHE"] = old
-    out(f"C compile of the turbine16 loop and output functions, empty cache: {seconds:.1f} s")
-    return seconds
+    out(
+        f"C compile of the turbine16 loop and output functions, empty cache: {figures['defaults']:.1f} s "
+        f"(of which the structure's library {figures['structure_s']:.1f} s); a second switch set "
+        f"(all off) then {figures['all off']:.1f} s"
+    )
+    return {
+        "compile_cold_s": figures["defaults"],
+        "compile_structure_s": figures["structure_s"],
+        "compile_second_set_s": figures["all off"],
+    }
 
 
 def _derive_cold(model: str, out: Callable[[str], None]) -> float | None:
@@ -207,7 +227,7 @@ def turbine(out: Callable[[str], None] = print, quick: bool = False) -> dict:
     result["artefact_load_s"] = time.perf_counter() - wall
     out(f"generated artefacts loaded and verified (the cached derivation): {result['artefact_load_s']:.2f} s")
     if not quick:
-        result["compile_cold_s"] = _compile_cold(out)
+        result |= _compile_cold(out)
     blade = params.preset("nrel5mw", x0=45.0, x0_origin="hub")
     damper = params.RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031)
     cases = {"turbine16": _prepare(damper), "turbine13": _prepare(None)}

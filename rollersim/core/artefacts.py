@@ -209,11 +209,17 @@ def _verified(lib: Path) -> bool:
         return False
 
 
-def compile_library(fn: ca.Function) -> Path | None:
-    """Compile `fn` (CasADi's C of it) into a shared library in the cache; None if impossible (`compile_source`)."""
+def compile_library(fn: ca.Function, links: tuple[Path, ...] = ()) -> Path | None:
+    """Compile `fn` (CasADi's C of it) into a shared library in the cache; None if impossible (`compile_source`).
+
+    `links` are cached libraries that `fn` calls as `casadi.external` Functions: the library is linked against
+    them (found again at load time by their folder, the run path). Their paths carry their content hash, so
+    they are part of this library's key.
+    """
     cg = ca.CodeGenerator(f"{fn.name()}.c")
     cg.add(fn)
-    return compile_source(fn.name(), cg.dump(), CFLAGS)
+    linked = tuple(f for lib in links for f in (f"-L{lib.parent}", f"-l:{lib.name}", f"-Wl,-rpath,{lib.parent}"))
+    return compile_source(fn.name(), cg.dump(), CFLAGS, (*linked, "-lm"))
 
 
 def compile_source(name: str, text: str, flags: tuple[str, ...], libs: tuple[str, ...] = ("-lm",)) -> Path | None:

@@ -21,15 +21,18 @@ found here for this release, with a `DeprecationWarning` naming their new module
 from __future__ import annotations
 
 import concurrent.futures
+import functools
 import importlib
 import math
+import threading
 import warnings
 from collections.abc import Callable
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from rollersim.core.artefacts import CFunction, compile_library, load_library
+from rollersim.core.artefacts import CFunction, cache_dir, compile_library, load_library
 from rollersim.core.validation import InputError, as_written, check_finite, check_memory, check_range
 from rollersim.kernel.rk4 import DivergedError
 from rollersim.turbine import channels as ch
@@ -102,18 +105,45 @@ def __getattr__(name: str):
 
 # --------------------------------------------------------------------------------------------- compiled calls
 class _Compiled:
-    """A CasADi Function compiled into the cache and called through ctypes, or run in the VM."""
+    """A CasADi Function compiled into the cache and called through ctypes, or run in the VM.
 
-    def __init__(self, fn: ca.Function, backend: str):
-        self.fn = fn
+    `build(xdot)` gives the Function with `xdot` standing for the model's ẋ (`chunk_function`): compiled, the
+    structure's own library (`_structure_library`) as a `casadi.external`, linked; in the VM (or when that
+    library cannot be built) the SX Function itself.
+    """
+
+    def __init__(self, c: Coupled, build: Callable[[ca.Function | None], ca.Function], backend: str):
+        self.fn = build(None)
         self.cfn: CFunction | None = None
         if backend == "compiled":
-            lib = compile_library(fn)
-            self.cfn = load_library(lib, fn.name()) if lib is not None else None
+            structure = _structure_library(c)
+            if structure is None:
+                lib, name = compile_library(self.fn), self.fn.name()
+            else:
+                sx = c.model.function("xdot_coeffs", c.variant)
+                linked = build(ca.external(sx.name(), str(structure)))
+                lib, name = compile_library(linked, (structure,)), linked.name()
+            self.cfn = load_library(lib, name) if lib is not None else None
         self.backend = "compiled" if self.cfn is not None else "vm"
 
 
 _COMPILED: dict = {}
+_STRUCTURES: dict = {}
+_STRUCTURES_LOCK = threading.Lock()
+
+
+def _structure_library(c: Coupled) -> Path | None:
+    """The compiled library of the model's ``{model}_xdot_coeffs`` (its variant), built once per cache folder.
+
+    turbine16's ẋ is 17k lines of straight-line C: compiled inside every loop and output Function it was most
+    of their compile time, for each set of aerodynamic switches again. The lock makes the loop and the output
+    Function, compiled side by side (`run`), wait for one build instead of making two.
+    """
+    key = (c.model, c.variant, str(cache_dir()))
+    with _STRUCTURES_LOCK:
+        if key not in _STRUCTURES:
+            _STRUCTURES[key] = compile_library(c.model.function("xdot_coeffs", c.variant))
+        return _STRUCTURES[key]
 
 
 def _compiled(c: Coupled, what: str, backend: str) -> _Compiled:
@@ -129,10 +159,13 @@ def _compiled(c: Coupled, what: str, backend: str) -> _Compiled:
     key += (what, backend)
     if key not in _COMPILED:
         if what == "chunk":
-            fn = chunk_function(c)
+            build = functools.partial(chunk_function, c, CHUNK)
         else:
-            fn = observe_function(c).map(CHUNK, [False, False, False, True, True, True], [False])
-        _COMPILED[key] = _Compiled(fn, backend)
+
+            def build(xdot):
+                return observe_function(c, xdot).map(CHUNK, [False, False, False, True, True, True], [False])
+
+        _COMPILED[key] = _Compiled(c, build, backend)
     return _COMPILED[key]
 
 

@@ -303,7 +303,12 @@ def _stage_args(c: Coupled, dynamic_stall: bool):
     return syms + ([ca.MX.sym("fs", m)] if dynamic_stall else [])
 
 
-def _stage_function(c: Coupled, dynamic_stall: bool) -> ca.Function:
+def _structure(c: Coupled, xdot: ca.Function | None) -> ca.Function:
+    """The generated ``{model}_xdot_coeffs`` of the run's variant, or `xdot` standing for it (`chunk_function`)."""
+    return c.model.function("xdot_coeffs", c.variant) if xdot is None else xdot
+
+
+def _stage_function(c: Coupled, dynamic_stall: bool, xdot: ca.Function | None = None) -> ca.Function:
     """``stage(x, t, kin…, alpha, d0, d1, pitch, pitch_rate, Tg, un, ut[, fs], p, c[, g0, dg]) -> (xdot, α, W, fst)``.
 
     From given kinematics (positions only for a spatial wind); with `_extrapolated` the tower factors are
@@ -324,7 +329,7 @@ def _stage_function(c: Coupled, dynamic_stall: bool) -> ca.Function:
     g = ext[0] + alpha * ext[1] if ext else _tower_start(c, x, kin, p, 0)[0]
     aero = _aero(c, g, kin, alpha, d0, d1, pitch, ind[0], ind[1], fs, p, dynamic_stall)
     u = ca.vertcat(aero["Q"], Tg, _pitch_inputs(pitch, pitch_rate))
-    xd = c.model.function("xdot_coeffs", c.variant)(x, u, t, c.unpack(p)[0], coef)
+    xd = _structure(c, xdot)(x, u, t, c.unpack(p)[0], coef)
     return ca.Function(
         "turbine_stage" + "_ds" * dynamic_stall + "_ext" * bool(ext),
         [x, t, *kin, alpha, d0, d1, pitch, pitch_rate, Tg, *ind, p, coef, *ext],
@@ -332,7 +337,7 @@ def _stage_function(c: Coupled, dynamic_stall: bool) -> ca.Function:
     )
 
 
-def _rhs_function(c: Coupled, dynamic_stall: bool) -> ca.Function:
+def _rhs_function(c: Coupled, dynamic_stall: bool, xdot: ca.Function | None = None) -> ca.Function:
     """``rhs(x, t, alpha, d0, d1, pitch, pitch_rate, Tg, un, ut[, fs], p, c[, g0, dg]) -> xdot``: one stage."""
     nx, nd = c.nx, c.wind.n_data
     x, t, alpha = ca.MX.sym("x", nx), ca.MX.sym("t"), ca.MX.sym("alpha")
@@ -343,7 +348,8 @@ def _rhs_function(c: Coupled, dynamic_stall: bool) -> ca.Function:
     coef = ca.MX.sym("c", c.model.function("coeffs", c.variant).size1_out(0))
     ext = [ca.MX.sym("g0", 2, c.m), ca.MX.sym("dg", 2, c.m)] if _extrapolated(c) else []
     kin = _kinematics_function(c, c.wind.spatial)(x, t, p, ca.vertcat(pitch, pitch_rate))
-    xd = _stage_function(c, dynamic_stall)(x, t, *kin, alpha, d0, d1, pitch, pitch_rate, Tg, *ind, p, coef, *ext)[0]
+    stage = _stage_function(c, dynamic_stall, xdot)
+    xd = stage(x, t, *kin, alpha, d0, d1, pitch, pitch_rate, Tg, *ind, p, coef, *ext)[0]
     args = [x, t, alpha, d0, d1, pitch, pitch_rate, Tg, *ind, p, coef, *ext]
     names = ["x", "t", "alpha", "d0", "d1", "pitch", "pitch_rate", "Tg", *(i.name() for i in ind), "p", "c"]
     names += ["g0", "dg"] if ext else []
@@ -358,7 +364,7 @@ def _stage_kin(c: Coupled, kin):
     return [*kin[:2], ca.MX(lean.sparsity_out(2)), *kin[3:]]
 
 
-def _step_function(c: Coupled) -> ca.Function:
+def _step_function(c: Coupled, xdot: ca.Function | None = None) -> ca.Function:
     """``step(z, d0, d1, t, dt, p, c) -> z_next``: controller, actuator, induction, then one RK4 step."""
     nd = c.wind.n_data
     z, d0, d1 = ca.MX.sym("z", c.nz), ca.MX.sym("d0", nd), ca.MX.sym("d1", nd)
@@ -376,7 +382,7 @@ def _step_function(c: Coupled) -> ca.Function:
     vx0, vy0 = _inflow(c, g0, kin0, d0, Om, p)
     phi0_next, a, ap = _induction_fn(c.bem)(phi0, vx0, vy0, pitch)
     un, ut = _induced(c, a, ap, vx0, vy0, dbemt_v)
-    rhs, stage = _rhs_function(c, ds), _stage_function(c, ds)
+    rhs, stage = _rhs_function(c, ds, xdot), _stage_function(c, ds, xdot)
     pitch_mid = (pitch + pitch_next) / 2
     tail = (d0, d1)
     held = (Tg, un, ut, *([fs] if ds else []), p, coef, *ext)
@@ -405,15 +411,19 @@ def _step_function(c: Coupled) -> ca.Function:
     )
 
 
-def chunk_function(c: Coupled, n_steps: int = CHUNK) -> ca.Function:
+def chunk_function(c: Coupled, n_steps: int = CHUNK, xdot: ca.Function | None = None) -> ca.Function:
     """``chunk(z0, D, T, dt, p) -> Z``: `n_steps` steps; D (n_data × n_steps+1) the wind at t_k, T (1 × n_steps).
+
+    `xdot` stands for the generated ``{model}_xdot_coeffs`` (default: that SX Function, inlined): the compiled
+    loop passes it as a `casadi.external` of its own library (`rollersim.turbine.run`), so that the 17k-line
+    structure is compiled once per model instead of once in every loop and output Function.
 
     Two nested loops: `mapaccum` gives every step its own column of p and of the coefficients, so the inner
     loop runs `BLOCK` steps on a `BLOCK`-column copy, which stays in the cache, and the outer loop over the
     blocks copies them once per block. One `mapaccum` over the chunk streamed 1024 columns (9 MB for
     turbine16) through memory, about 10 % of the loop's time. The steps and their order are the same.
     """
-    step = _step_function(c)
+    step = _step_function(c, xdot)
     nd = c.wind.n_data
     ncoef = c.model.function("coeffs", c.variant).size1_out(0)
     n_inner = math.gcd(n_steps, BLOCK)
@@ -464,8 +474,10 @@ def _f0_2dof(c: Coupled, x, xd, t, j: int, p2: dict):
     return (ca.mtimes(M2, a2) - f2)[0]
 
 
-def observe_function(c: Coupled) -> ca.Function:
+def observe_function(c: Coupled, xdot: ca.Function | None = None) -> ca.Function:
     """``observe(z, t, d, dt, p, L) -> y``: every output channel of one sample (`output_channels` order).
+
+    `xdot` as in `chunk_function`.
 
     L holds the load parameters of `rollersim.turbine.section_loads.load_parameters` (the blade and tower mass
     moments of the force summation), an input like p so that one compiled library serves every run.
@@ -491,7 +503,7 @@ def observe_function(c: Coupled) -> ca.Function:
     ds = c.aero_options.dynamic_stall
     aero = _aero(c, g, kin, 0, d, d, pitch, un, ut, fs if ds else 0, p, ds)
     Q = aero["Q"]
-    xd = c.model.function("xdot_coeffs", c.variant)(x, ca.vertcat(Q, Tg, _pitch_inputs(pitch, pitch_rate)), t, pm, coef)
+    xd = _structure(c, xdot)(x, ca.vertcat(Q, Tg, _pitch_inputs(pitch, pitch_rate)), t, pm, coef)
     w = ca.DM(np.tile(c.bem.weights, 3))
     force_density = aero["En"] * ca.repmat((w * aero["pn"]).T, 3, 1) + aero["Et"] * ca.repmat((w * aero["pt"]).T, 3, 1)
     F_aero = ca.sum2(force_density)

@@ -114,6 +114,19 @@ def test_truncated_library_is_rebuilt_not_loaded(cache):
     assert out.stdout.strip() == "9.0"
 
 
+def test_linked_library_calls_its_dependency_and_is_keyed_by_it(cache):
+    # The turbine loop calls the structure's own library as a casadi.external (rollersim.turbine.run): the
+    # dependent library links against it, loads it by its run path, and changes key when it changes.
+    inner = artefacts.compile_library(_square())
+    x = ca.MX.sym("x")
+    outer = ca.Function("rollersim_test_outer", [x], [ca.external("rollersim_test_square", str(inner))(x) + 1])
+    lib = artefacts.compile_library(outer, (inner,))
+    assert lib is not None and lib != artefacts.compile_library(outer)  # the link flags are part of the key
+    y = np.zeros(1)
+    artefacts.CFunction(lib, "rollersim_test_outer")([np.array([3.0])], [y])
+    assert y[0] == 10.0  # 3² + 1, exactly
+
+
 def test_library_without_its_digest_is_rebuilt(cache):
     lib = artefacts.compile_library(_square())
     artefacts._sidecar(lib).unlink()
