@@ -205,13 +205,33 @@ def _monomial_groups(e: sp.Expr, params: frozenset) -> tuple[tuple[sp.Expr, sp.E
     Cached: the variants of a model share most rows of M and f.
     """
     groups: dict[sp.Expr, sp.Expr] = {}
-    for term in sp.Add.make_args(sp.expand(e)):
+    for term in sp.Add.make_args(_expanded(e)):
         pc, sc = [], []
         for factor in sp.Mul.make_args(term):
             (pc if factor.free_symbols <= params else sc).append(factor)
         key = sp.Mul(*sc)
         groups[key] = groups.get(key, sp.S.Zero) + sp.Mul(*pc)
     return tuple(groups.items())
+
+
+def _expanded(e: sp.Expr) -> sp.Expr:
+    """``sympy.expand(e)``, expanding only the terms that are not monomials already.
+
+    The polynomial-ring equations of motion (`derive.lagrange`) arrive expanded, and `sympy.expand` of a
+    10k-term sum re-walks every term (most of turbine16's derivation time). A term is kept as it is when it
+    has no Add factor and every factor is its own expansion (a monomial of such factors is then its own
+    expansion); the others are expanded, and the sum is rebuilt by `sympy.Add`, so the result is the same
+    expression as ``sympy.expand(e)``, with its canonical argument order.
+    """
+    if not isinstance(e, sp.Add):
+        return sp.expand(e)
+    return sp.Add(*(t if all(map(_is_expanded_factor, sp.Mul.make_args(t))) else sp.expand(t) for t in e.args))
+
+
+@cache
+def _is_expanded_factor(factor: sp.Expr) -> bool:
+    """Whether a factor of a product is no sum and is its own expansion (cached: the factors are few atoms)."""
+    return not isinstance(factor, sp.Add) and sp.expand(factor) == factor
 
 
 @cache

@@ -14,7 +14,7 @@ import sympy as sp
 
 from derive import blade_roller as br
 from derive.__main__ import MODEL_NAMES
-from derive.emit import Translator, _ldl_solve, hoist, horner, translate
+from derive.emit import Translator, _expanded, _ldl_solve, hoist, horner, translate
 from derive.lagrange import equations_of_motion
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -174,6 +174,22 @@ def test_hoist_small_example():
         assert sp.expand(r.subs(csyms) - e) == 0
     # b is still read by the state-dependent factor cos(by), never by a coefficient-only term.
     assert reduced[0].has(sp.cos(b * y))
+
+
+def test_expanded_is_sympy_expand_with_its_argument_order():
+    # hoist expands only the terms that are no monomials yet; the result must be sympy.expand's expression
+    # itself, argument order included (the artefacts are byte-identical to a full expansion).
+    a, b = sp.symbols("a b", real=True)
+    cases = [
+        3 * a * x**2 * sp.cos(y) + a * (x + y) * z - b * sp.sin(x + 2 * sp.pi / 3) + (x + a) ** 2,
+        a * b * x + b * sp.cos(b * (x + y)) * z - a * b * x,  # a cancelling term, a sum inside a function
+        x * sp.exp(a + b) + x / (y + 1),  # factors that expand themselves (exp of a sum, a rational function)
+        a * (x + 1),  # a single term
+    ]
+    for e in cases:
+        got, want = _expanded(e), sp.expand(e)
+        assert got == want
+        assert sp.Add.make_args(got) == sp.Add.make_args(want)
 
 
 @pytest.fixture(scope="module")

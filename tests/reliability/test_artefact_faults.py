@@ -121,7 +121,8 @@ def test_linked_library_calls_its_dependency_and_is_keyed_by_it(cache):
     x = ca.MX.sym("x")
     outer = ca.Function("rollersim_test_outer", [x], [ca.external("rollersim_test_square", str(inner))(x) + 1])
     lib = artefacts.compile_library(outer, (inner,))
-    assert lib is not None and lib != artefacts.compile_library(outer)  # the link flags are part of the key
+    assert lib is not None
+    assert lib != artefacts.compile_library(outer)  # the link flags are part of the key
     y = np.zeros(1)
     artefacts.CFunction(lib, "rollersim_test_outer")([np.array([3.0])], [y])
     assert y[0] == 10.0  # 3² + 1, exactly
