@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -133,28 +134,40 @@ def _compile_cold(out: Callable[[str], None]) -> dict:
             damper = params.RollerDamper.from_tuning(blade, 0.02, 0.952, 0.031)
             for what, options in (("defaults", None), ("all off", AeroOptions("frozen", "off", 4.0, False, False))):
                 c = build(15.0, damper=damper, aero_options=options)
-                wall = time.perf_counter()
+                wall, cpu = time.perf_counter(), _compiler_cpu()
                 if not figures:
                     _structure_library(c)
                     figures["structure_s"] = time.perf_counter() - wall
+                    figures["structure_cpu_s"] = _compiler_cpu() - cpu
                 _compiled(c, "chunk", "compiled")
                 _compiled(c, "observe", "compiled")
                 figures[what] = time.perf_counter() - wall
+                figures[f"{what} cpu"] = _compiler_cpu() - cpu
         finally:
             if old is None:
                 os.environ.pop("ROLLERSIM_CACHE", None)
             else:
                 os.environ["ROLLERSIM_CACHE"] = old
     out(
-        f"C compile of the turbine16 loop and output functions, empty cache: {figures['defaults']:.1f} s "
-        f"(of which the structure's library {figures['structure_s']:.1f} s); a second switch set "
-        f"(all off) then {figures['all off']:.1f} s"
+        f"C compile of the turbine16 loop and output functions, empty cache: {figures['defaults']:.1f} s wall, "
+        f"{figures['defaults cpu']:.1f} s compiler CPU (of which the structure's library {figures['structure_s']:.1f}"
+        f" s, {figures['structure_cpu_s']:.1f} s CPU); a second switch set (all off) then {figures['all off']:.1f} "
+        f"s wall, {figures['all off cpu']:.1f} s CPU"
     )
     return {
         "compile_cold_s": figures["defaults"],
+        "compile_cold_cpu_s": figures["defaults cpu"],
         "compile_structure_s": figures["structure_s"],
+        "compile_structure_cpu_s": figures["structure_cpu_s"],
         "compile_second_set_s": figures["all off"],
+        "compile_second_set_cpu_s": figures["all off cpu"],
     }
+
+
+def _compiler_cpu() -> float:
+    """CPU time (s) of this process's finished child processes: the C compiler's, not shared with other load."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _derive_cold(model: str, out: Callable[[str], None]) -> float | None:
