@@ -27,6 +27,7 @@ COMMANDS = (
     "rollersim.cli.turbine",
     "rollersim.cli.paper",
     "rollersim.cli.validate",
+    "rollersim.cli.design",
 )
 #: Commands that parse their own options: name → module with ``main(argv) -> int``.
 RAW_COMMANDS = {"derive": "rollersim.cli.derive", "export-c": "rollersim.cli.export_c"}

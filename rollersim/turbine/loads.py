@@ -94,6 +94,10 @@ class LoadSpec:
     wind_file : str, optional
         A TurbSim .bts file instead of a generated field: V0 is then its u_hub, I and seed are not used, and
         turbulence, shear, L and covariance must stay at their defaults. Its sha256 enters the key.
+    deck : str, optional
+        An OpenFAST .fst deck (`rollersim.turbine.deck.load_deck`) whose structure and AeroDyn blade the
+        turbine runs instead of the shipped NREL 5 MW; the sha256 of what it reads (structure and blade) enters
+        the key.
     """
 
     V0: float = DEFAULT_V0
@@ -107,6 +111,7 @@ class LoadSpec:
     turbulence: str = DEFAULT_TURBULENCE
     shear: float | None = None
     wind_file: str | None = None
+    deck: str | None = None
 
     def __post_init__(self) -> None:
         from rollersim.turbine.run import T_SETTLE, T_SETTLE_MAX, check_wind_speed  # noqa: PLC0415  (CasADi)
@@ -126,6 +131,9 @@ class LoadSpec:
                 raise InputError("--turbulence, --shear and --L do not apply to --wind FILE.bts (the file is the wind)")
             object.__setattr__(self, "wind_file", str(Path(self.wind_file).resolve()))
             object.__setattr__(self, "V0", read_bts(self.wind_file).u_hub)
+        if self.deck is not None:
+            object.__setattr__(self, "deck", str(Path(self.deck).resolve()))
+            deck_of(self.deck)  # validated before any run
         check_wind_speed("--V0", self.V0)
         check_range("--I", self.I, 0, 1)
         object.__setattr__(self, "seed", check_seed("--seed", self.seed))
@@ -176,16 +184,45 @@ class LoadSpec:
         h = hashlib.sha256()
         record = {
             "format": FORMAT_VERSION,
-            "spec": asdict(self),
+            "spec": {k: v for k, v in asdict(self).items() if k != "deck" or v is not None},
             "field": self.field().attrs() if self.wind_file is None else _file_sha256(self.wind_file),
             "model_seal": load_model("turbine13").manifest["manifest_sha256"],
             "casadi": ca.__version__,
         }
+        if self.deck is not None:
+            record["deck_sha256"] = deck_sha256(self.deck)
         h.update(json.dumps(record, sort_keys=True, default=str).encode())
         for f in files:
             h.update(f"\0{f.relative_to(pkg)}\0".encode())
             h.update(f.read_bytes())
         return h.hexdigest()
+
+
+#: The decks read in this process, by (path, the modification times of the files they read): read once.
+_DECKS: dict = {}
+
+
+def deck_of(path):
+    """The validated deck at `path` (`rollersim.turbine.deck.load_deck`), read once per process while unchanged."""
+    from rollersim.turbine.deck import load_deck  # noqa: PLC0415
+
+    path = Path(path).resolve()
+    stamp = (str(path), path.stat().st_mtime_ns if path.is_file() else None)
+    hit = _DECKS.get(stamp[0])
+    if hit is not None and hit[0] == stamp and all(f.stat().st_mtime_ns == t for f, t in hit[2]):
+        return hit[1]
+    deck = load_deck(path)
+    read = [f for f in deck.files.values() if isinstance(f, Path) and f.is_file()]
+    _DECKS[stamp[0]] = (stamp, deck, [(f, f.stat().st_mtime_ns) for f in read])
+    return deck
+
+
+def deck_sha256(path) -> str:
+    """sha256 of what a run takes from the deck at `path`: its structure and its AeroDyn blade, as read."""
+    import pickle  # noqa: PLC0415  (the dataclasses of numpy arrays pickle deterministically)
+
+    deck = deck_of(path)
+    return hashlib.sha256(pickle.dumps((deck.structure, deck.aero), protocol=4)).hexdigest()
 
 
 def _file_sha256(path) -> str:
@@ -218,7 +255,8 @@ def turbine_loads(spec: LoadSpec, *, progress: Callable[[int, int], None] | None
     from rollersim.turbine.run import turbine  # noqa: PLC0415
 
     turb = spec.field()
-    result = turbine(turb, spec.t, dt=spec.dt, t_settle=spec.t_settle, backend=backend, progress=progress)
+    deck = {} if spec.deck is None else {"turbine": deck_of(spec.deck).structure, "aero": deck_of(spec.deck).aero}
+    result = turbine(turb, spec.t, dt=spec.dt, t_settle=spec.t_settle, backend=backend, progress=progress, **deck)
     ds = result.to_xarray()
     g = turb.grid
     if spec.wind_file is not None:
@@ -241,6 +279,7 @@ def turbine_loads(spec: LoadSpec, *, progress: Callable[[int, int], None] | None
         "grid": f"{g.ny} x {g.nz} points over {g.width:g} m x {g.height:g} m, hub at {g.z_hub:g} m",
         **described,
         "model_hash": load_model("turbine13").manifest["manifest_sha256"],
+        **({} if spec.deck is None else {"deck": spec.deck, "deck_sha256": deck_sha256(spec.deck)}),
         "cache_key": spec.key(),
         **{f"meta.{k}": v for k, v in (("V0", spec.V0), ("I", spec.I), ("seed", spec.seed))},
     }

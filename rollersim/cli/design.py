@@ -1,0 +1,163 @@
+"""``rollersim design``: a roller for a turbine over its wind climate (`rollersim.studies.climate_design`)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+
+def _values(name: str, text: str) -> tuple[float, ...]:
+    from rollersim.optimize.api import parse_axis  # noqa: PLC0415
+
+    return tuple(float(v) for v in parse_axis(name, text))
+
+
+def _climate(args: argparse.Namespace):
+    """The climate of --iec-class / --weibull / --bin-table (one of them), with --turbulence-class."""
+    from rollersim.core.validation import InputError  # noqa: PLC0415
+    from rollersim.wind import climate  # noqa: PLC0415
+
+    given = [o for o, v in (("--weibull", args.weibull), ("--bin-table", args.bin_table)) if v is not None]
+    if len(given) > 1 or (given and args.iec_class is not None):
+        raise InputError(f"give one climate: --iec-class, --weibull or --bin-table; got {', '.join(given)} and more")
+    if args.weibull is not None:
+        parts = args.weibull.split(",")
+        try:
+            k, A = (float(p) for p in parts)
+        except ValueError:
+            raise InputError(f"--weibull = {args.weibull!r}; expected K,A (shape, scale in m/s), e.g. 2,9") from None
+        return climate.weibull(k, A, args.turbulence_class)
+    if args.bin_table is not None:
+        return climate.bin_table(args.bin_table, args.turbulence_class)
+    return climate.iec(args.iec_class or "I", args.turbulence_class)
+
+
+def spec_from_args(args: argparse.Namespace):
+    """The `DesignSpec` of the command line (every value checked by `rollersim.studies.climate_design.check`)."""
+    from rollersim.studies.climate_design import DesignSpec  # noqa: PLC0415
+
+    sizes = {}
+    for dest in ("bin_width", "seeds", "t", "refine", "verify_seeds", "linearize"):
+        if getattr(args, dest) is not None:
+            sizes[dest] = getattr(args, dest)
+    for dest in ("freq_ratio", "mu"):
+        if getattr(args, dest) is not None:
+            sizes[dest] = _values(f"--{dest.replace('_', '-')}", getattr(args, dest))
+    common = {
+        "deck": None if args.deck is None else str(args.deck),
+        "climate": _climate(args),
+        "family": args.family,
+        "x0": _values("--x0", args.x0),
+        "mass_ratio": _values("--mass-ratio", args.mass_ratio),
+        "mass_budget": args.mass_budget,
+        "objective": args.objective,
+        "arc": args.arc,
+        "dt": args.dt,
+    }
+    if args.quick:
+        return DesignSpec.quick(**common, **sizes)
+    return DesignSpec(**common, **sizes)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate everything, design, write the output set, print the summary."""
+    from rollersim.core.outputs import OutputSet  # noqa: PLC0415
+    from rollersim.core.validation import InputError, check_int  # noqa: PLC0415
+    from rollersim.studies import climate_design as cd  # noqa: PLC0415
+
+    if args.workers is not None:
+        if args.scheduler:
+            raise InputError("--workers applies only to the local thread pool, not to --scheduler (Dask)")
+        check_int("--workers", args.workers, 1)
+    if args.scheduler is not None:
+        from rollersim.optimize.sweep import check_scheduler  # noqa: PLC0415
+
+        check_scheduler(args.scheduler, "--scheduler", in_process=False)
+    spec = spec_from_args(args)
+    ctx = cd.check(spec)  # every input before any computation
+    with OutputSet(args.out, command="design", expected_bytes=_expected_bytes(spec, ctx)) as outputs:
+        result = cd.design(spec, scheduler=args.scheduler, workers=args.workers, progress=not args.no_progress, ctx=ctx)
+        written = cd.write(result, outputs)
+    summary = result.summary()
+    d = summary["design"]
+    red, ver = summary["reduced_model_objectives"], summary["turbine16_objectives"]
+    print(f"design of a {d['family']} roller for {summary['turbine']}, {spec.climate.label}")
+    print(
+        f"  m = {d['m_kg']:.4g} kg (m/m0 {d['mass_ratio']:g}) at x0 = {d['x0_m']:g} m: r = {d['r_m']:.4g} m, "
+        f"R = {d['R_m']:.4g} m, Re = {d['Re_m']:.4g} m, mu required {d['mu_required']:.4g}, "
+        f"omega_d/omega0 = {d['freq_ratio_rated']:.4g} at rated speed"
+    )
+    print(
+        f"  arc needed +-{d['arc_needed_rad']:.3g} rad, fits +-{d['arc_fits_rad']:.3g} rad; "
+        + ("admissible" if d["admissible"] else "NOT admissible: " + "; ".join(d["not_admissible_because"]))
+    )
+    for tag, ev in (("reduced model", red), ("turbine16", ver)):
+        if ev is None:
+            continue
+        print(
+            f"  {tag}: lifetime RootMxc1 damage with/without {_fmt(ev['lifetime_damage_ratio'])}, lifetime DEL "
+            f"{_fmt(ev['lifetime_DEL_without_kNm'])} -> {_fmt(ev['lifetime_DEL_with_kNm'])} kN m, expected edge-band "
+            f"reduction {_fmt(100 * (ev['expected_edge_band_reduction'] or math.nan), '.1f')} %"
+        )
+    print(f"  reduced model: {cd.REDUCED_MODEL}")
+    total = sum(result.phases.values())
+    print(
+        "  phases: "
+        + ", ".join(f"{k} {v:.1f} s ({100 * v / total:.0f} %)" for k, v in result.phases.items())
+        + f"; wrote {', '.join(written)} into {args.out}"
+    )
+    return 0
+
+
+def _fmt(v, spec: str = ".4g") -> str:
+    return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
+
+
+def _expected_bytes(spec, ctx) -> int:
+    """loads.nc (4 channels per record), landscape.nc, the figures."""
+    n = ctx.centres.size * spec.seeds * (spec.t / spec.dt + 1)
+    return int(4 * 8 * n + 2_000_000)
+
+
+def register(subparsers) -> None:
+    """Add the command to `subparsers`."""
+    d = subparsers.add_parser(
+        "design",
+        help="a roller for your turbine over its wind climate: lifetime fatigue, buildable, checked in turbine16",
+        description="Generate a power-production fatigue set (IEC 61400-1 DLC 1.2 style), optimise the roller for "
+        "the lifetime root-moment damage or the expected edge-band reduction, check that it fits in the blade, "
+        "verify it in turbine16 at every wind bin.",
+    )
+    d.add_argument("--deck", default=None, help="OpenFAST .fst deck (default: the shipped NREL 5 MW)")
+    d.add_argument("--iec-class", default=None, help="IEC wind class I, II or III (Rayleigh; default I)")
+    d.add_argument("--turbulence-class", default="B", help="IEC turbulence class A, B or C of the NTM (default B)")
+    d.add_argument("--weibull", default=None, metavar="K,A", help="a Weibull climate: shape K, scale A (m/s)")
+    d.add_argument("--bin-table", default=None, metavar="CSV", help="a site's bin table: rows V (m/s), probability")
+    d.add_argument("--family", default="ball", help="roller family: ball, cylinder or flywheel")
+    d.add_argument("--x0", default="45", help="damper position(s) from the hub centre (m; list or START:STOP:N)")
+    d.add_argument("--mass-ratio", default="0.02", help="roller mass(es) m/m0 (list or START:STOP:N)")
+    d.add_argument("--mass-budget", type=float, default=None, help="largest roller mass (kg)")
+    d.add_argument("--objective", default="damage", help="damage (lifetime RootMxc1, m = 10) or edge-band")
+    d.add_argument("--arc", type=float, default=None, help="track half-arc the roller must stay within (rad)")
+    d.add_argument("--bin-width", type=float, default=None, help="wind bin width (m/s; default 2, --quick 11)")
+    d.add_argument("--seeds", type=int, default=None, help="seeds per bin (default 6, --quick 1)")
+    d.add_argument("--t", type=float, default=None, help="record length per seed (s; default 600, --quick 60)")
+    d.add_argument("--dt", type=float, default=0.01, help="time step (s)")
+    d.add_argument("--freq-ratio", default=None, help="grid of omega_d/omega0 at rated speed (default 0.85:1.15:7)")
+    d.add_argument("--mu", default=None, help="grid of the friction coefficient (default 0:0.09:7)")
+    d.add_argument("--refine", type=int, default=None, help="Nelder-Mead evaluations after the grid (default 24)")
+    d.add_argument(
+        "--verify-seeds", type=int, default=None, help="seeds per bin verified in turbine16 (default 1, --quick 0)"
+    )
+    d.add_argument(
+        "--linearize",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="the aeroelastic edgewise damping with and without the damper (default on, --quick off)",
+    )
+    d.add_argument("--quick", action="store_true", help="2 bins x 1 seed x 60 s, a 3 x 3 grid, turbine13 only")
+    d.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="run the loads on a Dask cluster")
+    d.add_argument("--workers", type=int, default=None, help="local threads (default: CPU count)")
+    d.add_argument("--no-progress", action="store_true", help="no progress bar")
+    d.add_argument("--out", default="rollersim-design", help="output folder")
+    d.set_defaults(run=run)
