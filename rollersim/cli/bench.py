@@ -14,6 +14,7 @@ BENCHMARKS = {
     "optimize": "rollersim.bench.optimize:optimize",
     "turbine": "rollersim.bench.turbine:turbine",
     "paper": "rollersim.bench.paper:paper",
+    "design": "rollersim.bench.design:design",
 }
 
 

@@ -1,0 +1,94 @@
+"""`rollersim design` (rollersim.studies.climate_design): bad inputs refused first, `--quick` end to end."""
+
+import json
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rollersim.cli import app as cli
+from rollersim.studies import climate_design as cd
+
+DECK = Path(__file__).resolve().parents[3] / "shared" / "data" / "nrel5mw"
+
+
+def _refused(capsys, tmp_path, *options) -> str:
+    """Run `design` with `options`: exit 2, one error line, nothing written, before any computation."""
+    out = tmp_path / "out"
+    start = time.perf_counter()
+    assert cli.main(["design", "--quick", "--out", str(out), *options]) == 2
+    # Before any computation: no load generated, no turbine run (a run takes seconds; reading a deck ~5 s).
+    assert time.perf_counter() - start < 15
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("rollersim: error: ")
+    assert not out.exists()
+    return err[0]
+
+
+def test_a_climate_whose_bins_miss_the_operating_range_is_refused(capsys, tmp_path):
+    table = tmp_path / "site.csv"
+    table.write_text("V,probability\n" + "".join(f"{v},{1 / 6}\n" for v in range(3, 15, 2)))  # 3-13 m/s only
+    line = _refused(capsys, tmp_path, "--bin-table", str(table))
+    assert "no row in the wind bin [14, 25] m/s" in line  # --quick: 2 bins of 11 m/s
+
+
+def test_a_mass_budget_below_every_design_is_refused(capsys, tmp_path):
+    line = _refused(capsys, tmp_path, "--mass-budget", "5")
+    assert "--mass-budget = 5 kg is below the lightest design's" in line
+
+
+def test_a_position_outside_the_blade_is_refused(capsys, tmp_path):
+    line = _refused(capsys, tmp_path, "--x0", "40,70")
+    assert "--x0 = 70 m is outside the blade: allowed (1.5, 63) m" in line
+
+
+def test_a_deck_the_turbine_model_cannot_take_is_refused(capsys, tmp_path):
+    if not (DECK / "NREL-5MW.fst").is_file():
+        pytest.skip(f"NREL 5 MW OpenFAST reference deck not found in {DECK}")
+    deck = tmp_path / "deck"
+    shutil.copytree(DECK, deck)
+    ed = deck / "NRELOffshrBsline5MW_Onshore_ElastoDyn.dat"
+    ed.write_text(ed.read_text().replace("          3   NumBl", "          2   NumBl"))
+    line = _refused(capsys, tmp_path, "--deck", str(deck / "NREL-5MW.fst"))
+    assert "NumBl" in line
+
+
+def test_other_options_are_refused_with_their_range(capsys, tmp_path):
+    assert "--family = 'disc'" in _refused(capsys, tmp_path, "--family", "disc")
+    assert "--objective" in _refused(capsys, tmp_path, "--objective", "cost")
+    assert "IEC wind class" in _refused(capsys, tmp_path, "--iec-class", "IV")
+    assert "--weibull" in _refused(capsys, tmp_path, "--weibull", "2")
+
+
+def test_design_quick_end_to_end(capsys, tmp_path):
+    out = tmp_path / "design"
+    assert cli.main(["design", "--quick", "--no-progress", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "phases: loads" in printed and "reduced model" in printed
+    d = json.loads((out / "design.json").read_text())
+    spec = d["design"]
+    # The buildable specification is consistent: R = Re + r, me from eq. (8) for a ball, within the chord.
+    assert spec["family"] == "ball" and spec["R_m"] == pytest.approx(spec["Re_m"] + spec["r_m"], rel=1e-12)
+    assert spec["me_kg"] == pytest.approx(spec["m_kg"] * (1 + 0.4 * (spec["R_m"] / spec["Re_m"]) ** 2), rel=1e-12)
+    assert 0 < spec["arc_needed_rad"] and spec["arc_fits_rad"] > 0 and 0 <= spec["mu_required"] <= 0.06
+    red = d["reduced_model_objectives"]
+    assert len(red["per_bin"]) == 2 and sum(b["probability"] for b in red["per_bin"]) < 1
+    # The lifetime damage ratio is the Miner sums' ratio, and the lifetime DELs' ratio to the power m = 10.
+    ratio = red["lifetime_damage_with"] / red["lifetime_damage_without"]
+    assert red["lifetime_damage_ratio"] == pytest.approx(ratio, rel=1e-12)
+    assert (red["lifetime_DEL_with_kNm"] / red["lifetime_DEL_without_kNm"]) ** 10 == pytest.approx(ratio, rel=1e-9)
+    # The damper changes the root moment by a few percent at most: neither nothing nor implausibly much.
+    assert 0.5 < ratio < 1.5 and ratio != 1.0
+    assert d["turbine16_objectives"] is None  # --quick: turbine13 and the reduced model only
+    for name in ("report.md", "per_bin.png", "lifetime_damage.png", "landscape.png", "loads.nc", "landscape.nc"):
+        assert (out / name).is_file(), name
+    import xarray as xr
+
+    with xr.open_dataset(out / "landscape.nc", engine="scipy") as ls:
+        assert ls.sizes["cell"] == 9 and np.all(np.isfinite(ls["objective"].values))
+        # The design is at least as good as the grid's best admissible cell.
+        best = float(ls["objective"].where(ls["admissible"] == 1).min())
+    assert cd.OBJECTIVE_TEXT["damage"] in (out / "report.md").read_text()
+    assert d["objective"] == "damage" and red["lifetime_damage_ratio"] <= best + 1e-12
