@@ -25,7 +25,7 @@ TARGET_QUICK_COLD_S = 120.0
 
 def _run(out: Path, cache: Path, quick: bool) -> tuple[float, dict]:
     env = {**os.environ, "ROLLERSIM_CACHE": str(cache)}
-    cmd = [sys.executable, "-m", "rollersim", "design", "--no-progress", "--out", str(out)]
+    cmd = [sys.executable, "-m", "rollersim", "design", "--out", str(out)]  # progress on stderr: one line a quarter
     t0 = time.perf_counter()
     subprocess.run([*cmd, *(["--quick"] if quick else [])], env=env, check=True, stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - t0

@@ -523,6 +523,8 @@ def _reduced_runs(ctx: _Context, records: list[dict], cells: list[Cell]) -> list
                             "band0": band_std(q0, dt, band),
                             "theta_max": float(np.max(np.abs(th))) if finite else math.inf,
                             "rotations": float(roller_rotations(th)) if finite else math.inf,
+                            # The roller's velocity amplitude √2 σ(θ̇): the describing function of its friction.
+                            "theta_dot_amp": math.sqrt(2) * float(np.std(np.diff(th))) / dt if finite else math.nan,
                         }
                     )
         out.append(rows)
@@ -543,6 +545,7 @@ class Evaluation:
     band_with: np.ndarray  # per bin, edge-band std (m)
     band_without: np.ndarray
     theta_max: np.ndarray  # per bin (rad)
+    theta_dot_amp: np.ndarray  # per bin, √2 σ(θ̇) over its records (rad/s)
     rotations: np.ndarray  # per bin, summed over the records
     damage_with: float  # lifetime Miner sum / K ((kN m)^m)
     damage_without: float
@@ -610,7 +613,7 @@ def evaluate(ctx: _Context, records: list[dict], runs: list[list[dict]], j: int,
     band = ctx.edge_band
     nb = ctx.centres.size
     S, S0, T = np.zeros(nb), np.zeros(nb), np.zeros(nb)
-    bw, b0, th, ro = (np.zeros(nb) for _ in range(4))
+    bw, b0, th, ro, amp = (np.zeros(nb) for _ in range(5))
     for rec, rows, b in zip(records, runs, _bin_of(ctx), strict=True):
         row = rows[j]
         dur = float(rec["t"][-1] - rec["t"][0])
@@ -628,10 +631,11 @@ def evaluate(ctx: _Context, records: list[dict], runs: list[list[dict]], j: int,
         b0[b] += row["band0"] ** 2 / ctx.spec.seeds
         th[b] = max(th[b], row["theta_max"])
         ro[b] += row["rotations"]
-    return _evaluation(ctx, S, S0, T, np.sqrt(bw), np.sqrt(b0), th, ro)
+        amp[b] += row["theta_dot_amp"] ** 2 / ctx.spec.seeds
+    return _evaluation(ctx, S, S0, T, np.sqrt(bw), np.sqrt(b0), th, ro, np.sqrt(amp))
 
 
-def _evaluation(ctx, S, S0, T, bw, b0, th, ro) -> Evaluation:
+def _evaluation(ctx, S, S0, T, bw, b0, th, ro, amp) -> Evaluation:
     p = ctx.probability
     f_eq_T = T  # the 1-Hz DEL of the bin's records: (S / T)^(1/m)
     return Evaluation(
@@ -641,6 +645,7 @@ def _evaluation(ctx, S, S0, T, bw, b0, th, ro) -> Evaluation:
         band_without=b0,
         theta_max=th,
         rotations=ro,
+        theta_dot_amp=amp,
         damage_with=lifetime_sum(S, T, p) if np.all(np.isfinite(S)) else math.inf,
         damage_without=lifetime_sum(S0, T, p),
     )
@@ -727,7 +732,7 @@ def _verify(ctx: _Context, specs: list, records: list[dict], cell: Cell, *, sche
         b0[b] += band_std(rec["IPDefl1"], s.dt, band) ** 2 / s.verify_seeds
         th[b] = max(th[b], g["theta_max"])
         ro[b] += g["rotations"]
-    return _evaluation(ctx, S, S0, T, np.sqrt(bw), np.sqrt(b0), th, ro)
+    return _evaluation(ctx, S, S0, T, np.sqrt(bw), np.sqrt(b0), th, ro, np.full(nb, math.nan))
 
 
 #: Wind speeds (m/s) whose nearest bin centres are linearised: below rated, above it, and high in region 3. One
@@ -735,14 +740,14 @@ def _verify(ctx: _Context, specs: list, records: list[dict], cell: Cell, *, sche
 LINEARIZED_SPEEDS = (8.0, 14.0, 20.0)
 
 
-def _linearization_key(V: float, damper, x0: float) -> str:
+def _linearization_key(V: float, damper, x0: float, friction_rate: float | None) -> str:
     """sha256 of a linearisation's inputs: V, the damper, x0, the turbine models' seals and the turbine room's code."""
     from pathlib import Path  # noqa: PLC0415
 
     from rollersim.core.artefacts import load_model  # noqa: PLC0415
 
     h = hashlib.sha256()
-    ident = {"V": V, "damper": None if damper is None else asdict(damper), "x0": x0, "v": 1}
+    ident = {"V": V, "damper": None if damper is None else asdict(damper), "x0": x0, "rate": friction_rate, "v": 2}
     ident |= {m: load_model(m).manifest["manifest_sha256"] for m in ("turbine13", "turbine16")}
     h.update(json.dumps(ident, sort_keys=True, default=str).encode())
     pkg = Path(__file__).resolve().parents[1]
@@ -751,13 +756,13 @@ def _linearization_key(V: float, damper, x0: float) -> str:
     return h.hexdigest()
 
 
-def _edge_modes(V: float, damper, x0: float) -> dict:
+def _edge_modes(V: float, damper, x0: float, friction_rate: float | None = None) -> dict:
     """The edgewise modes of the linearised turbine at V (Hz, rotating-frame damping ratio), cached by their key."""
     from rollersim.core.artefacts import cache_dir  # noqa: PLC0415
     from rollersim.core.outputs import atomic_write_text  # noqa: PLC0415
     from rollersim.turbine.aeroelastic import linearize  # noqa: PLC0415
 
-    key = _linearization_key(V, damper, x0)
+    key = _linearization_key(V, damper, x0, friction_rate)
     path = cache_dir() / "design" / f"lin-{key}.json"
     try:
         got = json.loads(path.read_text())
@@ -766,22 +771,30 @@ def _edge_modes(V: float, damper, x0: float) -> dict:
     except (OSError, ValueError):
         pass  # computed below
     modes = {}
-    for m in linearize(V, damper=damper, x0=x0).modes:
+    for m in linearize(V, damper=damper, x0=x0, friction_rate=friction_rate).modes:
         if m.label.startswith("edge") and m.label not in modes:
             modes[m.label] = {"hz": m.damped_hz, "rotating_damping_ratio": m.rotating_damping_ratio}
     atomic_write_text(path, json.dumps({"key": key, "modes": modes}))
     return modes
 
 
-def _linearized(ctx: _Context, cell: Cell) -> list[dict]:
-    """The edgewise modes' damping with and without the damper at the bins nearest `LINEARIZED_SPEEDS`."""
+def _linearized(ctx: _Context, cell: Cell, ev: Evaluation) -> list[dict]:
+    """The edgewise modes' damping with and without the damper at the bins nearest `LINEARIZED_SPEEDS`.
+
+    The roller's Coulomb friction enters as its describing function at the roller's velocity amplitude in that
+    bin on the reduced model (`ev.theta_dot_amp`); without it the linearised roller would slide freely.
+    """
     damper = cell.build.damper(cell.mu)
     speeds = sorted({float(ctx.centres[np.argmin(np.abs(ctx.centres - v))]) for v in LINEARIZED_SPEEDS})
     rows = []
     for V in speeds:
         row = {"V": V}
         for tag, d in (("without", None), ("with", damper)):
-            row |= {f"{label}_{tag}": v for label, v in _edge_modes(V, d, cell.x0).items()}
+            rate = None if d is None else float(ev.theta_dot_amp[int(np.argmin(np.abs(ctx.centres - V)))])
+            rate = rate if rate is not None and math.isfinite(rate) and rate > 0 else None
+            row |= {f"{label}_{tag}": v for label, v in _edge_modes(V, d, cell.x0, rate).items()}
+            if d is not None:
+                row["friction_rate_rad_s"] = rate
         rows.append(row)
     return rows
 
@@ -956,7 +969,7 @@ def design(
     t0 = time.perf_counter()
     linearized = []
     if spec.linearize and spec.deck is None:
-        linearized = _linearized(ctx, best)
+        linearized = _linearized(ctx, best, best_ev)
     elif spec.linearize:
         notes.append("the aeroelastic linearisation takes the shipped NREL 5 MW only: not run for a user's deck")
     phases["linearisation"] = time.perf_counter() - t0
@@ -1028,6 +1041,11 @@ def _stores(result: DesignResult, outputs) -> None:
     lds.to_netcdf(outputs.path("landscape.nc"), engine="scipy")
 
 
+def _mode_labels(rows: list[dict]) -> list[str]:
+    """The mode labels of the linearisation rows (keys ``<label>_with`` / ``<label>_without``)."""
+    return sorted({k.rsplit("_", 1)[0] for row in rows for k in row if k.endswith(("_with", "_without"))})
+
+
 def _figures(result: DesignResult, outputs) -> list[str]:
     import matplotlib  # noqa: PLC0415
 
@@ -1089,7 +1107,9 @@ def _figures(result: DesignResult, outputs) -> list[str]:
 
     if result.linearized:
         fig, ax = plt.subplots(figsize=(6, 3.8))
-        labels = sorted({k.rsplit("_", 1)[0] for row in result.linearized for k in row if k != "V"})
+        labels = sorted(
+            {k.rsplit("_", 1)[0] for row in result.linearized for k in row if k.endswith(("_with", "_without"))}
+        )
         for lab in labels:
             for tag, style in (("without", "--"), ("with", "-")):
                 y = [row.get(f"{lab}_{tag}", {}).get("rotating_damping_ratio", np.nan) for row in result.linearized]
@@ -1171,7 +1191,9 @@ def report_markdown(result: DesignResult, summary: dict, figures: list[str]) -> 
         )
     if result.linearized:
         lines += ["", "## Aeroelastic edgewise damping (rotating frame)", ""]
-        labels = sorted({k.rsplit("_", 1)[0] for row in result.linearized for k in row if k != "V"})
+        labels = sorted(
+            {k.rsplit("_", 1)[0] for row in result.linearized for k in row if k.endswith(("_with", "_without"))}
+        )
         lines.append("| V (m/s) | " + " | ".join(f"{lab} without / with" for lab in labels) + " |")
         lines.append("|---|" + "---|" * len(labels))
         for row in result.linearized:
