@@ -198,22 +198,30 @@ class LoadSpec:
         return h.hexdigest()
 
 
-#: The decks read in this process, by (path, the modification times of the files they read): read once.
+#: The decks read in this process, by path: (stamp, deck); a deck is read again when its stamp changes.
 _DECKS: dict = {}
 
 
+def _deck_stamp(path: Path, files) -> tuple:
+    """(name, mtime, size) of every file of the deck's folder tree and of the files its .fst names."""
+    found = {f for f in path.parent.rglob("*") if f.is_file()}
+    found |= {f for f in files if isinstance(f, Path) and f.is_file()}
+    return tuple(sorted((str(f), f.stat().st_mtime_ns, f.stat().st_size) for f in found))
+
+
 def deck_of(path):
-    """The validated deck at `path` (`rollersim.turbine.deck.load_deck`), read once per process while unchanged."""
+    """The validated deck at `path` (`rollersim.turbine.deck.load_deck`), read once per process while unchanged.
+
+    Unchanged: no file of the deck's folder tree (nor a file its .fst names elsewhere) changed its time or size.
+    """
     from rollersim.turbine.deck import load_deck  # noqa: PLC0415
 
     path = Path(path).resolve()
-    stamp = (str(path), path.stat().st_mtime_ns if path.is_file() else None)
-    hit = _DECKS.get(stamp[0])
-    if hit is not None and hit[0] == stamp and all(f.stat().st_mtime_ns == t for f, t in hit[2]):
+    hit = _DECKS.get(str(path))
+    if hit is not None and hit[0] == _deck_stamp(path, hit[1].files.values()):
         return hit[1]
     deck = load_deck(path)
-    read = [f for f in deck.files.values() if isinstance(f, Path) and f.is_file()]
-    _DECKS[stamp[0]] = (stamp, deck, [(f, f.stat().st_mtime_ns) for f in read])
+    _DECKS[str(path)] = (_deck_stamp(path, deck.files.values()), deck)
     return deck
 
 

@@ -190,3 +190,24 @@ def test_bench_loads_reports_rates_memory_and_real_time_factor():
         assert res[key] > 0, key
     assert res["loads_realtime_factor"] == pytest.approx(90.0 / res["loads_s"])  # 60 s + 30 s start-up
     assert any("real time" in ln for ln in lines)
+
+
+def test_a_deck_enters_the_key_by_what_the_run_reads_from_it(tmp_path):
+    import shutil  # noqa: PLC0415
+    from pathlib import Path  # noqa: PLC0415
+
+    reference = Path(__file__).resolve().parents[3] / "shared" / "data" / "nrel5mw"
+    if not (reference / "NREL-5MW.fst").is_file():
+        pytest.skip(f"NREL 5 MW OpenFAST reference deck not found in {reference}")
+    deck = tmp_path / "deck"
+    shutil.copytree(reference, deck)
+    fst = deck / "NREL-5MW.fst"
+    shipped, mine = wl.LoadSpec(**SHORT), wl.LoadSpec(**SHORT, deck=str(fst))
+    assert mine.deck == str(fst.resolve())
+    assert mine.key() != shipped.key()
+    # A heavier blade (AdjBlMs 1.04536 -> 1.1) is another turbine: another key; the same deck read again, the same.
+    before = mine.key()
+    blade = deck / "NRELOffshrBsline5MW_Blade.dat"
+    blade.write_text(blade.read_text().replace("1.04536   AdjBlMs", "1.1       AdjBlMs"))
+    assert wl.LoadSpec(**SHORT, deck=str(fst)).key() != before
+    assert wl.LoadSpec(**SHORT, deck=str(fst)).key() == wl.LoadSpec(**SHORT, deck=str(fst)).key()

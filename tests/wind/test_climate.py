@@ -15,7 +15,9 @@ def test_iec_class_i_is_rayleigh_with_mean_ten_metres_per_second():
     assert c.mean == pytest.approx(10.0, rel=1e-12)
     assert c.cdf(25.0) == pytest.approx(1 - math.exp(-math.pi * (25 / 20) ** 2), rel=1e-12)
     edges, centres = climate.design_bins(3.0, 25.0, 2.0)
-    assert centres[0] == 4.0 and centres[-1] == 24.0 and edges.size == 12
+    assert centres[0] == 4.0
+    assert centres[-1] == 24.0
+    assert edges.size == 12
     p = c.bin_probabilities(edges)
     assert p.sum() == pytest.approx(c.cdf(25.0) - c.cdf(3.0), rel=1e-12)
 
@@ -37,5 +39,5 @@ def test_a_bin_table_must_cover_every_design_bin(tmp_path):
         climate.bin_table(short).bin_probabilities(edges)
     bad = tmp_path / "bad.csv"
     bad.write_text("5,0.5\n7,0.2\n")
-    with pytest.raises(InputError, match="sum to 0.7"):
+    with pytest.raises(InputError, match=r"sum to 0\.7"):
         climate.bin_table(bad)
