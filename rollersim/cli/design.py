@@ -145,7 +145,7 @@ def register(subparsers) -> None:
     d.add_argument("--dt", type=float, default=0.01, help="time step (s)")
     d.add_argument("--freq-ratio", default=None, help="grid of omega_d/omega0 at rated speed (default 0.85:1.15:7)")
     d.add_argument("--mu", default=None, help="grid of the friction coefficient (default 0:0.09:7)")
-    d.add_argument("--refine", type=int, default=None, help="Nelder-Mead evaluations after the grid (default 24)")
+    d.add_argument("--refine", type=int, default=None, help="Nelder-Mead evaluations (default 12, --quick 6)")
     d.add_argument(
         "--verify-seeds", type=int, default=None, help="seeds per bin verified in turbine16 (default 1, --quick 0)"
     )

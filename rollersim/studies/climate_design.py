@@ -64,7 +64,7 @@ REDUCED_MODEL = "2-DOF blade-roller (eqs. 21-22) on f0aero_1, open loop, at the 
 #: NREL 5 MW's 1.10 Hz, clear of the 3P (0.6 Hz) and of the collective drivetrain mode (1.7 Hz).
 EDGE_BAND = (0.75, 1.25)
 #: Defaults of the full design and of `quick` (2 bins x 1 seed x 60 s: a CI-sized run of every phase).
-FULL = {"bin_width": 2.0, "seeds": 6, "t": 600.0, "freq_ratio": (0.85, 1.15, 7), "mu": (0.0, 0.09, 7), "refine": 24,
+FULL = {"bin_width": 2.0, "seeds": 6, "t": 600.0, "freq_ratio": (0.85, 1.15, 7), "mu": (0.0, 0.09, 7), "refine": 12,
         "verify_seeds": 1, "linearize": True}  # fmt: skip
 #: `quick` runs turbine13 and the reduced model only: turbine16 and the linearisation each compile their own loop.
 QUICK = {"bin_width": 11.0, "seeds": 1, "t": 60.0, "freq_ratio": (0.9, 1.1, 3), "mu": (0.0, 0.06, 3), "refine": 6,
@@ -478,24 +478,21 @@ def _reduced_runs(ctx: _Context, records: list[dict], cells: list[Cell]) -> list
     model, bare = load_model("blade_roller"), load_model("blade")
     kern = batched.compiled(model, "")
     band = ctx.edge_band
-    out = []
-    for rec in records:
+    positions = sorted({c.x0 for c in cells})
+    for rec in records:  # the modal analyses first, once per rotor speed (the threads below share them)
+        for x0 in positions:
+            ctx.blade(x0, rec["Omega"])
+
+    def one(rec: dict) -> list[dict]:
         t, F = rec["t"], rec["f0aero_1"]
-        dt = float(t[1] - t[0])
+        t0, dt = float(t[0]), float(t[1] - t[0])
         rows = []
-        for x0 in sorted({c.x0 for c in cells}):
+        for x0 in positions:
             blade = ctx.blade(x0, rec["Omega"])
             vals = params.parameter_values(blade, None, None)
-            X0, _ = run_rk4(
-                bare,
-                "",
-                np.zeros(len(bare.state_names)),
-                F,
-                float(t[0]),
-                dt,
-                np.array([vals[n] for n in bare.param_names]),
-            )
-            q0 = X0[0]
+            p0 = np.array([vals[n] for n in bare.param_names])
+            q0 = run_rk4(bare, "", np.zeros(len(bare.state_names)), F, t0, dt, p0)[0][0]
+            band0 = band_std(q0, dt, band)
             mine = [c for c in cells if c.x0 == x0]
             P = np.array(
                 [
@@ -506,12 +503,11 @@ def _reduced_runs(ctx: _Context, records: list[dict], cells: list[Cell]) -> list
             for k in range(0, len(mine), _BATCH):
                 sl = slice(k, k + _BATCH)
                 if kern is not None:
-                    traj = kern.run(F, float(t[0]), dt, P[:, sl], traj=True).traj
+                    traj = kern.run(F, t0, dt, P[:, sl], traj=True).traj
                     qs, ths = traj[:, 0, :].T, traj[:, 1, :].T
                 else:
                     runs = [
-                        run_rk4(model, "", np.zeros(4), F, float(t[0]), dt, P[:, j])[0]
-                        for j in range(*sl.indices(P.shape[1]))
+                        run_rk4(model, "", np.zeros(4), F, t0, dt, P[:, j])[0] for j in range(*sl.indices(P.shape[1]))
                     ]
                     qs, ths = np.array([r[0] for r in runs]), np.array([r[1] for r in runs])
                 for q, th in zip(qs, ths, strict=True):
@@ -520,15 +516,18 @@ def _reduced_runs(ctx: _Context, records: list[dict], cells: list[Cell]) -> list
                         {
                             "H": damper_transfer(q0, q, dt) if finite else None,
                             "band": band_std(q, dt, band) if finite else math.nan,
-                            "band0": band_std(q0, dt, band),
+                            "band0": band0,
                             "theta_max": float(np.max(np.abs(th))) if finite else math.inf,
                             "rotations": float(roller_rotations(th)) if finite else math.inf,
                             # The roller's velocity amplitude √2 σ(θ̇): the describing function of its friction.
                             "theta_dot_amp": math.sqrt(2) * float(np.std(np.diff(th))) / dt if finite else math.nan,
                         }
                     )
-        out.append(rows)
-    return out
+        return rows
+
+    # Threads: the kernel and numpy's FFTs release the GIL.
+    with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        return list(pool.map(one, records))
 
 
 def _order(cells: list[Cell]) -> list[Cell]:
@@ -913,7 +912,8 @@ def design(
     ]
     cells = _order(cells)
     runs = _reduced_runs(ctx, records, cells)
-    evals = [evaluate(ctx, records, runs, j, c) for j, c in enumerate(cells)]
+    with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        evals = list(pool.map(lambda jc: evaluate(ctx, records, runs, *jc), enumerate(cells)))
     landscape = np.array([_score(ctx, ev) for ev in evals])
     admissible = [_admissible(ctx, c, ev) for c, ev in zip(cells, evals, strict=True)]
     ok = [j for j in range(len(cells)) if not admissible[j] and math.isfinite(landscape[j])]
