@@ -17,9 +17,10 @@ def _climate(args: argparse.Namespace):
     from rollersim.core.validation import InputError  # noqa: PLC0415
     from rollersim.wind import climate  # noqa: PLC0415
 
-    given = [o for o, v in (("--weibull", args.weibull), ("--bin-table", args.bin_table)) if v is not None]
-    if len(given) > 1 or (given and args.iec_class is not None):
-        raise InputError(f"give one climate: --iec-class, --weibull or --bin-table; got {', '.join(given)} and more")
+    options = (("--iec-class", args.iec_class), ("--weibull", args.weibull), ("--bin-table", args.bin_table))
+    given = [o for o, v in options if v is not None]
+    if len(given) > 1:
+        raise InputError(f"give one climate: --iec-class, --weibull or --bin-table; got {' and '.join(given)}")
     if args.weibull is not None:
         parts = args.weibull.split(",")
         try:
