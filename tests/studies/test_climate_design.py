@@ -64,6 +64,7 @@ def test_other_options_are_refused_with_their_range(capsys, tmp_path):
     assert "--objective" in _refused(capsys, tmp_path, "--objective", "cost")
     assert "IEC wind class" in _refused(capsys, tmp_path, "--iec-class", "IV")
     assert "--weibull" in _refused(capsys, tmp_path, "--weibull", "2")
+    assert "got --iec-class and --weibull" in _refused(capsys, tmp_path, "--iec-class", "II", "--weibull", "2,9")
 
 
 def test_design_quick_end_to_end(capsys, tmp_path):
