@@ -300,7 +300,7 @@ def record_channels(spec) -> dict:
 
     path = cached_loads(spec)
     with xr.open_dataset(path, engine="scipy", decode_times=False) as ds:
-        out = {k: np.asarray(ds[k].values, float) for k in (*LOAD_CHANNELS, "t")}
+        out = {k: np.array(ds[k].values, float) for k in (*LOAD_CHANNELS, "t")}  # copies: the file closes
         out["Omega"] = float(ds.attrs["trim_rotor_speed_rpm"]) * math.pi / 30
         out["pitch_deg"] = float(ds.attrs["trim_pitch_deg"])
         out["key"] = str(ds.attrs["cache_key"])
