@@ -18,6 +18,7 @@ BENCHMARKS = {
     "paper": "rollersim.bench.paper:paper",
     "cli": "rollersim.bench.cli:cli",
     "first-run": "rollersim.bench.first_run:first_run",
+    "design": "rollersim.bench.design:design",
 }
 
 

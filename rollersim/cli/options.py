@@ -295,7 +295,8 @@ OPTIONS: dict[str, Option] = {
         default_text="ipopt",
     ),
     "free": Option(
-        "--free", "IPOPT's free variables among freq_ratio,mu,x0,mass_ratio; --model 2dof only",
+        "--free",
+        "IPOPT's free variables among freq_ratio,mu,x0,mass_ratio; --model 2dof only",
         default_text="freq_ratio,mu",
     ),
     "theta_max": Option(
@@ -329,6 +330,82 @@ OPTIONS: dict[str, Option] = {
     "store": Option("--store", "the sweep's result store, which a rerun resumes", default_text="OUT.store beside OUT"),
     "scheduler": Option("--scheduler", "run on a Dask cluster", metavar="tcp://HOST:PORT", default_text="local"),
     "workers": Option("--workers", "local threads", type=int, default_text="the CPU count"),
+    # design (a damper over a wind climate).
+    "iec_class": Option(
+        "--iec-class", "IEC 61400-1 wind class I, II or III (Rayleigh, V_ave = 0.2 V_ref)", default_text="I"
+    ),
+    "design_class": Option(
+        "--class",
+        "IEC 61400-1 turbulence class A, B or C of the climate's normal turbulence model",
+        dest="turb_class",
+        default="B",
+        variant_of="turb_class",
+        why="a climate always has a turbulence class; a single turbine run takes --ti unless --class is given",
+    ),
+    "weibull": Option("--weibull", "a Weibull climate: shape K, scale A (m/s)", metavar="K,A", default_text="none"),
+    "bin_table": Option(
+        "--bin-table", "a site's bin table: a CSV of rows V (m/s), probability", metavar="CSV", default_text="none"
+    ),
+    "family": Option("--family", "roller family: ball, cylinder or flywheel", default="ball"),
+    "x0_design": Option(
+        "--x0",
+        f"damper position(s) from the hub centre (m), {_GRID}",
+        default="45",
+        variant_of="x0",
+        why="a design's grid axis",
+    ),
+    "mass_ratio_design": Option(
+        "--mass-ratio",
+        f"roller mass(es) m/m0 (-), {_GRID}",
+        default="0.02",
+        variant_of="mass_ratio",
+        why="a design's grid axis",
+    ),
+    "mass_budget": Option("--mass-budget", "largest roller mass (kg)", type=float, default_text="no limit"),
+    "design_objective": Option(
+        "--objective",
+        "damage (the lifetime RootMxc1 Miner sum, m = 10) or edge-band (the expected edge-band reduction)",
+        default="damage",
+        variant_of="objective",
+        why="a design's objective is over the climate",
+    ),
+    "arc": Option(
+        "--arc",
+        "track half-arc the roller must stay within (rad)",
+        type=float,
+        default_text="the arc that fits in the chord",
+    ),
+    "bin_width": Option("--bin-width", "wind bin width (m/s)", type=float, default_text="2, --quick 11"),
+    "seeds": Option("--seeds", "seeds per wind bin", type=int, default_text="6, --quick 1"),
+    "tmax_design": Option(
+        "--tmax",
+        "record length of each seed (s; OpenFAST's TMax)",
+        type=float,
+        default_text="600, --quick 60",
+        old=("--t",),
+        variant_of="tmax",
+        why="a design's default depends on --quick",
+    ),
+    "freq_ratio_design": Option(
+        "--freq-ratio",
+        f"omega_d/omega0 values (-) at rated rotor speed, {_GRID}",
+        default_text="0.85:1.15:7",
+        variant_of="freq_ratio",
+        why="a design's grid axis, at rated speed",
+    ),
+    "mu_design": Option(
+        "--mu", f"mu values (-), {_GRID}", default_text="0:0.09:7", variant_of="mu", why="a design's grid axis"
+    ),
+    "refine": Option("--refine", "Nelder-Mead evaluations after the grid", type=int, default_text="12, --quick 6"),
+    "verify_seeds": Option(
+        "--verify-seeds", "seeds per bin verified in turbine16", type=int, default_text="1, --quick 0"
+    ),
+    "linearize": Option(
+        "--linearize",
+        "the aeroelastic edgewise damping with and without the damper (rollersim.turbine.linearize)",
+        action=argparse.BooleanOptionalAction,
+        default_text="on, --quick off",
+    ),
     # turbine.
     "deck": Option("--deck", "OpenFAST .fst deck", type=Path, default_text="the shipped NREL 5 MW"),
     "damper": Option("--damper", "a roller damper in each blade (turbine16)", action="store_true"),
