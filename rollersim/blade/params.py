@@ -630,12 +630,24 @@ def nrel5mw(x0: float = 45.0, x0_origin: Origin = "hub", Omega: float = OMEGA_RA
 
     Its mass and planform, which bound the roller's size (`design_findings`), are those of the same data.
     """
-    from rollersim.blade.modal import edgewise_mode  # noqa: PLC0415
     from rollersim.blade.structure import nrel5mw_blade  # noqa: PLC0415
 
-    s = nrel5mw_blade()
-    xh = _damper_radius(x0, x0_origin, s.hub_radius, s.tip_radius)
-    mode = edgewise_mode(s, Omega)
+    return modal_blade(nrel5mw_blade(), nrel5mw_planform(), x0=x0, x0_origin=x0_origin, Omega=Omega, name="nrel5mw")
+
+
+def modal_blade(
+    structure, planform: Planform, *, x0: float = 45.0, x0_origin: Origin = "hub", Omega: float = OMEGA_RATED,
+    name: str = "nrel5mw",
+) -> BladeModal:  # fmt: skip
+    """The 2-DOF blade of a blade `structure` (an ElastoDyn blade's data): its first edgewise mode at Ω.
+
+    The mode (`rollersim.blade.modal.edgewise_mode`) gives m0, k0, ζ0 and the shape at x0; the blade's mass and
+    `planform` (chord and thickness, `Planform`) bound the roller's size.
+    """
+    from rollersim.blade.modal import edgewise_mode  # noqa: PLC0415
+
+    xh = _damper_radius(x0, x0_origin, structure.hub_radius, structure.tip_radius)
+    mode = edgewise_mode(structure, Omega)
     return BladeModal(
         m0=mode.m0,
         k0=mode.k0,
@@ -650,9 +662,9 @@ def nrel5mw(x0: float = 45.0, x0_origin: Origin = "hub", Omega: float = OMEGA_RA
         m2=mode.m2,
         x0_origin=x0_origin,
         hub_radius=mode.hub_radius,
-        name="nrel5mw",
-        blade_mass=_blade_mass(s),
-        planform=nrel5mw_planform(),
+        name=name,
+        blade_mass=_blade_mass(structure),
+        planform=planform,
     )
 
 

@@ -164,33 +164,10 @@ class _Context:
         """The 2-DOF blade with the damper at `x0` (m from the hub centre) at rotor speed `Omega` (rad/s)."""
         key = (float(x0), round(float(Omega), 12))
         if key not in self._blades:
-            self._blades[key] = _blade_modal(self.blade_structure, self.planform, x0, Omega)
+            self._blades[key] = params.modal_blade(
+                self.blade_structure, self.planform, x0=x0, Omega=Omega, name="design"
+            )
         return self._blades[key]
-
-
-def _blade_modal(structure, planform: params.Planform, x0: float, Omega: float) -> params.BladeModal:
-    """The 2-DOF blade of `structure` (its first edgewise mode at `Omega`), as `rollersim.blade.params.nrel5mw`."""
-    from rollersim.blade.modal import edgewise_mode  # noqa: PLC0415
-
-    mode = edgewise_mode(structure, Omega)
-    return params.BladeModal(
-        m0=mode.m0,
-        k0=mode.k0,
-        zeta0=mode.damping_ratio,
-        L=mode.tip_radius,
-        Omega=Omega,
-        g=9.81,
-        x0=x0,
-        a=float(mode.phi(x0)),
-        b=float(mode.phi_slope(x0)),
-        m1=mode.m1,
-        m2=mode.m2,
-        x0_origin="hub",
-        hub_radius=mode.hub_radius,
-        name="design",
-        blade_mass=float(np.trapezoid(structure.mass_density, structure.r)),
-        planform=planform,
-    )
 
 
 def _deck_planform(aero) -> params.Planform:
