@@ -383,10 +383,13 @@ def coupled_grid(
     workers: int | None = None,
     progress: bool = True,
     evaluations: Evaluations | None = None,
+    baseline: dict | None = None,
 ):
     """The grid (ωd/ω0 × μ) on turbine16, and the run without damper: every objective, resumable from `store`.
 
     `evaluations`, when given, receives every design's values and the run without damper (for a search after it).
+    `baseline`, when given, is the run without damper's `FIELDS` values, already at hand (`design_objectives` of
+    the turbine13 run in the same field, read every `DT_OUT`): that run is then not made again.
 
     Tasks: the run without damper, then rows of at most `TASK_LANES` designs, each one batch of lanes
     (`rollersim.turbine.run.run_lanes`); each finished task is stored at once (`rollersim.optimize.store.Store`,
@@ -418,7 +421,7 @@ def coupled_grid(
     if store is None:
         with tempfile.TemporaryDirectory(prefix="rollersim-coupled-") as tmp:
             return coupled_grid(problem, fr, mus, Path(tmp) / "store", scheduler=scheduler, workers=workers,
-                                progress=progress, evaluations=evaluations)  # fmt: skip
+                                progress=progress, evaluations=evaluations, baseline=baseline)  # fmt: skip
     ev = evaluations if evaluations is not None else Evaluations(problem)
     designs = np.array([(a, b) for a in fr for b in mus])
     tasks = [np.full((1, 2), math.nan)]
@@ -427,13 +430,15 @@ def coupled_grid(
     keys = [_task_key(ident, d) for d in tasks]
     results: dict[int, dict] = {}
     n_workers = workers or os.cpu_count() or 1
+    if baseline is not None:
+        results[0] = {k: np.array([float(baseline[k])]) for k in FIELDS}
     with (
         Store(Path(store) / "grid", ident, len(tasks), FIELDS) as st,
         Progress("coupled grid", unit="task") if progress else nullcontext() as report,
     ):
         done, _ = st.scan(keys)
         for i in done:
-            results[i] = st.read(i, keys[i])[0]
+            results.setdefault(i, st.read(i, keys[i])[0])
         if report is not None:
             report(len(results), len(tasks))
         jobs = [(i, tasks[i]) for i in range(len(tasks)) if i not in results]
@@ -469,16 +474,19 @@ def local_search(
     *,
     scheduler: str | None = None,
     workers: int | None = None,
+    batches: int = SEARCH_MAX_BATCHES,
 ) -> list[dict]:
     """Compass search on (ωd/ω0, μ) from `start` with first steps `step`, minimising `objective`.
 
     Each iteration evaluates the four neighbours at the current step that are not evaluated yet, as one batch
     of lanes split over the workers; it moves to the best one if that improves the objective, and halves the
-    step otherwise, `SEARCH_HALVINGS` times (at most `SEARCH_MAX_BATCHES` batches). Flagged designs never
+    step otherwise, `SEARCH_HALVINGS` times (at most `batches` batches after the start's, at most
+    `SEARCH_MAX_BATCHES`; 0 evaluates the start alone). Flagged designs never
     improve. Each batch is stored (``store/search``) under the key of its designs, so that a killed search
     resumes: the search is deterministic, so the batches come again in the same order. Returns the path, one
     dict per iteration.
     """
+    check_int("batches", batches, 0, SEARCH_MAX_BATCHES)
     lo = np.array([BOUNDS["freq_ratio"][0], BOUNDS["mu"][0]])
     hi = np.array([BOUNDS["freq_ratio"][1], BOUNDS["mu"][1]])
     x = np.clip(np.array(start, float), lo, hi)
@@ -509,7 +517,7 @@ def local_search(
 
         evaluate([x], 0)
         halvings = 0
-        for i in range(1, SEARCH_MAX_BATCHES + 1):
+        for i in range(1, batches + 1):
             nbrs = [np.clip(x + s * d, lo, hi) for d in (np.array([h[0], 0]), np.array([0, h[1]])) for s in (1, -1)]
             nbrs = [p for p in nbrs if not np.allclose(p, x)]
             evaluate(nbrs, i)

@@ -84,6 +84,12 @@ class Size:
         Damper positions of Figs. 9–10.
     seeds : tuple of int
         Turbulence seeds of the realisation scatter.
+    coupled_grid : int
+        Points per axis of the (ωd/ω0, μ) grid run on turbine16 for the coupled optimum of Section 4.3 (one seed,
+        records of `t`).
+    coupled_search : int
+        Batches of the compass search on turbine16 after the grid (`rollersim.optimize.coupled.local_search`;
+        0: the search's start, the consistent reduced model's optimum, alone).
     """
 
     name: str
@@ -92,10 +98,13 @@ class Size:
     position_grid: int
     n_x0: int
     seeds: tuple[int, ...]
+    coupled_grid: int = 3
+    coupled_search: int = 0
 
 
-FULL = Size("full", t=600.0, grid=41, position_grid=15, n_x0=12, seeds=(1, 2, 3, 4, 5))
-QUICK = Size("quick", t=150.0, grid=11, position_grid=7, n_x0=4, seeds=(1, 2))
+FULL = Size("full", t=600.0, grid=41, position_grid=15, n_x0=12, seeds=(1, 2, 3, 4, 5), coupled_grid=9,
+            coupled_search=16)  # fmt: skip
+QUICK = Size("quick", t=150.0, grid=11, position_grid=7, n_x0=4, seeds=(1, 2), coupled_grid=3, coupled_search=0)
 
 
 @dataclass(frozen=True)

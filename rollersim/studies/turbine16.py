@@ -8,6 +8,24 @@ start-up and record, so the two differ by the dampers only. The damper is the Fi
 ``nrel5mw`` preset, whose blade is the turbine's own (its m0, k0, c0 are the turbine's edgewise modal
 values). Blade 1's edgewise tip response is also compared with the 2-DOF model's on the design load (the
 Fig. 11 case). Every seed of the size is run, for the realisation scatter.
+
+Section 4.3 reworked (`section43`, issue 17): three designs of the roller (m = 0.02 m0 at x0 = 45 m) side by
+side in turbine16, in the field of seed `SEED`:
+
+* (a) **the paper's procedure**: the 2-DOF optimum of the open-loop reduced model (the Fig. 7 optimum of the
+  ``nrel5mw`` preset on the aerodynamic f0), tested in turbine16 (the run above, reused);
+* (b) **the consistent reduced model's optimum** (`rollersim.turbine.reduced`: the turbine's blade at its coupled
+  edgewise mode on the asymmetric excitation, what ``rollersim.optimize.api.optimize(...,
+  reduced_model="consistent")`` optimises), its ωd relative to the coupled rotating-frame edgewise frequency,
+  tuned with ``RollerDamper.from_tuning(consistent_blade(V0, x0=X0), ...)``;
+* (c) **the coupled optimum** found on turbine16 itself (`rollersim.optimize.coupled`: a grid of
+  `Size.coupled_grid` points per axis on the record of the size, then `Size.coupled_search` batches of the
+  compass search from (b)); the designs (a) and (b) are evaluated designs of that search too.
+
+Each with blade 1's in-plane tip deflection −IPDefl1: the reductions of the std of its edgewise band (0.8-1.4 Hz)
+and of its total std, and the change of the DEL of RootMxc1 (m = 10), every objective of
+`rollersim.optimize.coupled.design_objectives` on the runs read every `rollersim.optimize.coupled.DT_OUT`; and what
+each reduced model predicts for its own design, so that the report says which one predicts turbine16.
 """
 
 from __future__ import annotations
@@ -50,6 +68,14 @@ RESONANT_BAND = 2.5
 
 #: Model keys of the comparisons: the turbine, the turbine without gravity (seed 1 only), the 2-DOF model.
 TURBINE, NO_GRAVITY, TWO_DOF = "turbine16", "turbine16, g = 0", "2dof"
+
+#: Design keys of Section 4.3 reworked (`section43`): the paper's procedure, the consistent reduced model's
+#: optimum, the coupled optimum.
+PAPER_DESIGN, CONSISTENT_DESIGN, COUPLED_DESIGN = "(a) paper's procedure", "(b) consistent model", "(c) coupled"
+DESIGNS = (PAPER_DESIGN, CONSISTENT_DESIGN, COUPLED_DESIGN)
+#: The objective the coupled optimum is ranked by (`rollersim.optimize.coupled.OBJECTIVES`): the edgewise band,
+#: where a roller acts, as the paper's σ (its f0 has no 1P gravity swing).
+OBJECTIVE = "edge_std"
 
 
 def edgewise_stats(q: np.ndarray, dt: float, Omega: float) -> dict[str, float]:
@@ -327,8 +353,195 @@ def fig15_table3(ctx: Context) -> StudyResult:
                 f"Table 3's two columns give {percent(paper1 / paper0 - 1):+.2f} %", mean,
             )
         )  # fmt: skip
-    res.text = _text(ctx, cases, opt, damper)
+    rows43, text43 = section43(ctx, head, opt)
+    res.comparisons += rows43
+    res.text = _text(ctx, cases, opt, damper) + "\n\n" + text43
     return res
+
+
+def _decimated(ds, dt_out: float):
+    """The run `ds` (an `xarray.Dataset` of a turbine run) as a `TurbineResult` read every `dt_out` s.
+
+    A run's channels are its state's, sample by sample (`rollersim.turbine.run.run_lanes` writes the step indices
+    t_settle/dt, t_settle/dt + every, …): every n-th sample of a run written every step is, bit for bit, the run
+    written every n steps (tested), so the objectives of the design runs apply without running it again.
+    """
+    from rollersim.turbine.result import TurbineResult  # noqa: PLC0415
+
+    every = round(dt_out / float(ds.attrs["dt_out"]))
+    names = [n for n in ds.data_vars if ds[n].dims == ("t",)]
+    return TurbineResult(
+        t=ds["t"].values[::every],
+        channels={n: ds[n].values[::every] for n in names},
+        units={n: str(ds[n].attrs.get("units", "")) for n in names},
+        descriptions={n: str(ds[n].attrs.get("long_name", "")) for n in names},
+        attrs=dict(ds.attrs),
+    )
+
+
+def _edge_cut(un: np.ndarray, co: np.ndarray, dt: float) -> float:
+    """Reduction (%) of the std of the edgewise band (`rollersim.turbine.reduced.EDGE_BAND_HZ`) from `un` to `co`."""
+    from rollersim.turbine.reduced import EDGE_BAND_HZ, band_std  # noqa: PLC0415
+
+    return percent(1 - band_std(co, dt, EDGE_BAND_HZ) / band_std(un, dt, EDGE_BAND_HZ))
+
+
+def consistent_optimum(ctx: Context) -> dict:
+    """(b): the consistent reduced model's optimum on the design field of seed `SEED`, and its own prediction.
+
+    The consistent model of the turbine13 run behind the design load (`rollersim.turbine.reduced.turbine_reduced`,
+    the whole f0), optimised by IPOPT as ``rollersim.optimize.api.optimize(..., reduced_model="consistent")`` does;
+    the damper tuned on `rollersim.turbine.reduced.consistent_blade` (ωd relative to the coupled rotating-frame
+    edgewise frequency). Returns freq_ratio, mu, eta, the damper, and ``edge_cut`` (%) the model's own edge-band
+    reduction (from the turbine's state at the record's start, as `rollersim.turbine.reduced.reproduction`).
+    """
+    from rollersim.blade.params import RollerDamper  # noqa: PLC0415
+    from rollersim.blade.simulate import simulate  # noqa: PLC0415
+    from rollersim.optimize import ipopt  # noqa: PLC0415
+    from rollersim.optimize.problem import Problem  # noqa: PLC0415
+    from rollersim.turbine.reduced import consistent_blade, turbine_reduced  # noqa: PLC0415
+
+    t0 = time.perf_counter()
+    inputs = turbine_reduced(ctx.load_spec(V0, I, SEED), model="consistent")
+    opt = ipopt.optimize_problem(Problem(inputs.preset, inputs.excitation, reduced=inputs), MASS_RATIO, X0)
+    damper = RollerDamper.from_tuning(consistent_blade(V0, x0=X0), MASS_RATIO, opt.freq_ratio, opt.mu)
+    blade, load = inputs.blade(X0), inputs.excitation
+    un = simulate(blade, None, load, initial=inputs.initial_state(False))
+    co = simulate(blade, damper, load, initial=inputs.initial_state(True))
+    ctx.say(f"  consistent reduced model's optimum: {time.perf_counter() - t0:.1f} s")
+    return {
+        "freq_ratio": opt.freq_ratio,
+        "mu": opt.mu,
+        "eta": percent(opt.eta),
+        "damper": damper,
+        "edge_cut": _edge_cut(un.q, co.q, load.dt),
+        "omega_ref": blade.tuning_frequency,
+        "describe": inputs.describe(),
+    }
+
+
+def section43(ctx: Context, head: dict, opt_a: dict) -> tuple[list[Comparison], str]:
+    """Section 4.3 reworked: designs (a), (b), (c) side by side in turbine16 (module docstring).
+
+    Parameters
+    ----------
+    ctx : Context
+        The studies' context (its size sets the coupled grid and search).
+    head : dict
+        `seed_case` of seed `SEED` (its turbine13 and turbine16 runs, the 2-DOF pair of design (a)).
+    opt_a : dict
+        The Fig. 7 optimum of `PRESET` (design (a)).
+
+    Returns
+    -------
+    (list of Comparison, str)
+        The rows (ours keyed by `DESIGNS`) and the Markdown paragraph that says which model predicts turbine16.
+    """
+    import hashlib  # noqa: PLC0415
+    import json  # noqa: PLC0415
+
+    from rollersim.optimize import coupled as cp  # noqa: PLC0415
+    from rollersim.turbine.channels import RPM  # noqa: PLC0415
+
+    problem = cp.CoupledProblem(V0=V0, I=I, seed=SEED, t=ctx.size.t, turbulence="paper", mass_ratio=MASS_RATIO, x0=X0)
+    if problem.spec != ctx.load_spec(V0, I, SEED):  # the reused runs must be the problem's own
+        raise RuntimeError(f"the coupled problem's field {problem.spec} is not the study's {ctx.load_spec()}")
+    Omega = float(head["with"].attrs["trim_rotor_speed_rpm"]) / RPM
+    ev = cp.Evaluations(problem)
+    baseline = cp.design_objectives(_decimated(head["without"], cp.DT_OUT), Omega) | {"diverged": 0.0}
+    ev.values[ev.key(opt_a["freq_ratio"], opt_a["mu"])] = cp.design_objectives(
+        _decimated(head["with"], cp.DT_OUT), Omega
+    ) | {"diverged": 0.0}
+    b = consistent_optimum(ctx)
+    omega0 = problem.blade().omega0  # what the coupled problem's ωd/ω0 refers to
+    # (b) in the problem's terms: ωd = ωd/ω_coupled · ω_coupled (its m0 and Ω are the preset's to 1e-6).
+    start = (b["freq_ratio"] * b["omega_ref"] / omega0, b["mu"])
+    n = ctx.size.coupled_grid
+    fr_axis, mu_axis = np.linspace(0.85, 1.05, n), np.linspace(0.0, 0.08, n)
+    ident = {"problem": problem.describe(), "grid": n, "start": start, "search": ctx.size.coupled_search}
+    store = ctx.store_root / "coupled" / hashlib.sha256(json.dumps(ident, default=str).encode()).hexdigest()[:24]
+    t0 = time.perf_counter()
+    evaluated_a = dict(ev.values)
+    cp.coupled_grid(problem, fr_axis, mu_axis, store, progress=ctx.progress, evaluations=ev, baseline=baseline)
+    ev.values |= evaluated_a  # coupled_grid keeps what was evaluated before it; (a) is the reused run's
+    step = (float(fr_axis[1] - fr_axis[0]), float(mu_axis[1] - mu_axis[0])) if n > 1 else (0.02, 0.01)
+    path = cp.local_search(problem, OBJECTIVE, start, step, ev, store, batches=ctx.size.coupled_search)
+    best = cp.best_design(ev, OBJECTIVE)
+    ctx.say(f"  coupled optimum: {len(ev.values)} designs, {time.perf_counter() - t0:.1f} s")
+    keys = {
+        PAPER_DESIGN: ev.key(opt_a["freq_ratio"], opt_a["mu"]),
+        CONSISTENT_DESIGN: ev.key(*np.clip(start, [cp.BOUNDS["freq_ratio"][0], cp.BOUNDS["mu"][0]],
+                                           [cp.BOUNDS["freq_ratio"][1], cp.BOUNDS["mu"][1]])),
+        COUPLED_DESIGN: best,
+    }  # fmt: skip
+    omega_c = b["omega_ref"]  # the coupled rotating-frame edgewise frequency
+    values = {d: ev.values[k] for d, k in keys.items()}
+
+    def change(d: str, objective: str) -> float:
+        return percent(values[d][objective] / ev.baseline[objective] - 1)
+
+    un2, co2 = head["two_dof"]
+    predicted = {PAPER_DESIGN: _edge_cut(un2.q, co2.q, float(un2.t[1] - un2.t[0])),
+                 CONSISTENT_DESIGN: b["edge_cut"]}  # fmt: skip
+    got = {d: -change(d, "edge_std") for d in DESIGNS}
+    src = "Section 4.3 reworked"
+    rows = [
+        Comparison("design: ωd/ω0 of the nrel5mw preset", "-", None, {d: k[0] for d, k in keys.items()}, source=src),
+        Comparison(
+            "design: ωd over the coupled rotating-frame edgewise frequency", "-", None,
+            {d: k[0] * omega0 / omega_c for d, k in keys.items()}, source=src,
+            note=f"the coupled frequency {omega_c / (2 * math.pi):.4f} Hz (aeroelastic linearisation, MBC3)",
+        ),
+        Comparison("design: μ", "-", None, {d: k[1] for d, k in keys.items()}, source=src),
+        Comparison(
+            "turbine16: reduction of the edge-band std (0.8–1.4 Hz) of −IPDefl1", "%", PAPER["std_reduction"], got,
+            source=src, note="the paper's −28 % is of its σ, whose f0 has no 1P gravity swing: the edgewise band's",
+        ),
+        Comparison(
+            "turbine16: reduction of the std of −IPDefl1", "%", PAPER["std_reduction"],
+            {d: -change(d, "total_std") for d in DESIGNS}, source=src, note="dominated by the 1P gravity swing",
+        ),
+        Comparison(
+            f"turbine16: change of the DEL of {cp.DEL_CHANNEL} (m = {cp.DEL_M:g})", "%", None,
+            {d: change(d, "del") for d in DESIGNS}, source=src,
+            note=f"1P share of the DEL without dampers {percent(cp.one_p_share(ev.baseline)):.1f} %",
+        ),
+        Comparison("turbine16: max |θ| of the rollers", "rad", None, {d: values[d]["theta_max"] for d in DESIGNS},
+                   source=src),
+        Comparison(
+            "reduced model's own prediction of the edge-band reduction", "%", None, predicted, source=src,
+            note="(a) the 2-DOF nrel5mw preset on the aerodynamic f0, open loop; (b) the consistent reduced model",
+        ),
+    ]  # fmt: skip
+    miss = {d: predicted[d] - got[d] for d in predicted}
+    better = min(miss, key=lambda d: abs(miss[d]))
+    worse = PAPER_DESIGN if better == CONSISTENT_DESIGN else CONSISTENT_DESIGN
+    flag = ev.flagged(*best)
+    where = "a grid point" if best in {ev.key(x, y) for x in fr_axis for y in mu_axis} else "a point of the search"
+    where = {keys[PAPER_DESIGN]: "(a) itself", keys[CONSISTENT_DESIGN]: "(b) itself, the search's start"}.get(best, where)
+    lines = [
+        f"**Section 4.3 reworked** (seed {SEED}, {ctx.size.t:g} s, m = {MASS_RATIO:g} m0 at x0 = {X0:g} m; "
+        f"turbine16 figures of −IPDefl1 read every {cp.DT_OUT:g} s). (a) the paper's procedure: the 2-DOF optimum "
+        f"of the open-loop reduced model ({PRESET} preset, aerodynamic f0; 2-DOF η = {opt_a['eta'] * 100:.2f} %); "
+        f"(b) the consistent reduced model's optimum ({b['describe']}; its η = {b['eta']:.2f} %); (c) the coupled "
+        f"optimum of {OBJECTIVE} on turbine16: a {n} × {n} grid over ωd/ω0 0.85–1.05 × μ 0–0.08 and "
+        f"{len(path)} step(s) of the compass search from (b), {len(ev.values)} designs evaluated (the runs of (a) "
+        f"reused); the best is {where}"
+        f"{'' if flag is None else f' (flagged: {flag})'}.",
+        "",
+        f"Which model predicts the coupled result: **{better}** — it predicts a {predicted[better]:.1f} % cut of the "
+        f"edgewise band for its design and turbine16 gives {got[better]:.1f} % ({miss[better]:+.1f} pp); "
+        f"{worse} predicts {predicted[worse]:.1f} % against turbine16's {got[worse]:.1f} % ({miss[worse]:+.1f} pp). "
+        f"The paper's procedure misses the coupled optimum's edge-band cut ({got[COUPLED_DESIGN]:.1f} %) by "
+        f"{got[COUPLED_DESIGN] - got[PAPER_DESIGN]:.1f} pp with its design, and its prediction for that design "
+        f"is off by {miss[PAPER_DESIGN]:+.1f} pp; the paper reports −{PAPER['std_reduction']:.2f} % of its σ. "
+        "Reduction of the total std: "
+        + ", ".join(f"{d} {-change(d, 'total_std'):.2f} %" for d in DESIGNS)
+        + f"; change of the DEL of {cp.DEL_CHANNEL}: "
+        + ", ".join(f"{d} {change(d, 'del'):+.2f} %" for d in DESIGNS)
+        + ": the 1P gravity swing, which no edgewise damper removes, dominates both.",
+    ]
+    return rows, "\n".join(lines)
 
 
 def _note(ours: float, paper: float, sd: float | None, cause: str) -> str:

@@ -90,6 +90,17 @@ def test_undamped_and_damped_runs_share_the_wind_the_record_and_the_operating_po
     assert float(np.ptp(without["Wind1VelX"].values)) > 0.1  # the check is on a turbulent record
     assert "theta1" in with_
     assert "theta1" not in without
+    # Section 4.3 reworked reads these runs every DT_OUT instead of running its designs again: the samples are
+    # those of the same run written every DT_OUT (a lane of `run_lanes`, as the coupled grid runs it), bit for bit.
+    from rollersim.optimize.coupled import DT_OUT  # noqa: PLC0415
+    from rollersim.turbine.run import turbine  # noqa: PLC0415
+
+    spec = ctx.load_spec(seed=1)
+    lane = turbine(spec.field(), spec.t, dt=spec.dt, t_settle=spec.t_settle, damper=damper, x0=t16.X0, dt_out=DT_OUT)
+    read = t16._decimated(with_, DT_OUT)
+    np.testing.assert_array_equal(read.t, lane.t)
+    for name in ("IPDefl1", "RootMxc1", "theta1", "theta3"):
+        np.testing.assert_array_equal(read[name], lane[name], err_msg=name)
 
 
 @pytest.mark.slow
@@ -136,6 +147,9 @@ def test_comparisons_carry_the_papers_numbers_as_printed(study):
         ("Table 3", "std of q̇12 (rotor speed deviation) with dampers"): 0.0147,
         ("Table 3", "std of pitch angle without dampers"): 0.04519,
         ("Table 3", "std of pitch angle with dampers"): 0.04522,
+        # Section 4.3's −28 % beside the three designs' reductions (of the edgewise band and of the whole std).
+        ("Section 4.3 reworked", "turbine16: reduction of the edge-band std (0.8–1.4 Hz) of −IPDefl1"): 28.26,
+        ("Section 4.3 reworked", "turbine16: reduction of the std of −IPDefl1"): 28.26,
     }
     with_paper = {(c.source, c.quantity): c.paper for c in res.comparisons if c.paper is not None}
     assert with_paper == printed
@@ -149,6 +163,10 @@ def test_spread_has_one_entry_per_model_over_the_seeds(study):
     ctx, res = study
     assert len(ctx.size.seeds) > 1
     for c in res.comparisons:
+        if c.source == "Section 4.3 reworked":  # the three designs, on the headline seed alone
+            assert not c.spread, c.quantity
+            assert not c.mean, c.quantity
+            continue
         # The gravity-free pair is seed 1's alone (a contrast, not a scatter case).
         assert set(c.spread) == set(c.mean) == set(c.ours) - {t16.NO_GRAVITY}, c.quantity
         assert all(math.isfinite(v) and v >= 0 for v in c.spread.values()), c.quantity
@@ -172,3 +190,52 @@ def test_without_gravity_the_blades_1p_response_is_gone(study):
     _, res = study
     row = _row(res, "std of blade 1's edgewise tip displacement without dampers")
     assert row.ours[t16.NO_GRAVITY] < 0.5 * row.ours[t16.TURBINE]
+
+
+def _designs(res) -> dict:
+    return {c.quantity: c for c in res.comparisons if c.source == "Section 4.3 reworked"}
+
+
+@pytest.mark.slow
+def test_section43_sets_the_three_designs_side_by_side_and_the_coupled_optimum_is_best_in_turbine16(study):
+    ctx, res = study
+    rows = _designs(res)
+    assert len(rows) == 8
+    for c in rows.values():
+        expected = {t16.PAPER_DESIGN, t16.CONSISTENT_DESIGN} if "own prediction" in c.quantity else set(t16.DESIGNS)
+        assert set(c.ours) == expected, c.quantity
+        assert all(math.isfinite(v) for v in c.ours.values()), c.quantity
+    # (a) is the design the study puts in the turbine above: the Fig. 7 optimum of the nrel5mw preset.
+    opt = ctx.optimum(t16.PRESET)
+    assert rows["design: ωd/ω0 of the nrel5mw preset"].ours[t16.PAPER_DESIGN] == pytest.approx(opt["freq_ratio"])
+    assert rows["design: μ"].ours[t16.PAPER_DESIGN] == pytest.approx(opt["mu"])
+    # The coupled optimum minimises the edge-band std over every evaluated design, (a) and (b) among them: its
+    # reduction is at least theirs (equal when one of them is the best).
+    edge = rows["turbine16: reduction of the edge-band std (0.8–1.4 Hz) of −IPDefl1"]
+    assert edge.paper == t16.PAPER["std_reduction"]
+    for d in (t16.PAPER_DESIGN, t16.CONSISTENT_DESIGN):
+        assert edge.ours[t16.COUPLED_DESIGN] >= edge.ours[d], d
+    # A roller on the edgewise mode cuts its band: every design tuned near it does (measured 8-15 %); 1 % is far
+    # below all of them and above a damper that does nothing.
+    assert min(edge.ours.values()) > 1.0, edge
+
+
+@pytest.mark.slow
+def test_section43_says_which_model_predicts_turbine16_with_the_figures_of_its_rows(study):
+    from rollersim.optimize import coupled as cp  # noqa: PLC0415
+
+    ctx, res = study
+    rows = _designs(res)
+    got = rows["turbine16: reduction of the edge-band std (0.8–1.4 Hz) of −IPDefl1"].ours
+    predicted = rows["reduced model's own prediction of the edge-band reduction"].ours
+    miss = {d: predicted[d] - got[d] for d in predicted}
+    better = min(miss, key=lambda d: abs(miss[d]))
+    assert f"Which model predicts the coupled result: **{better}**" in res.text
+    assert f"({miss[better]:+.1f} pp)" in res.text
+    assert f"by {got[t16.COUPLED_DESIGN] - got[t16.PAPER_DESIGN]:.1f} pp with its design" in res.text
+    # The run without dampers is the turbine13 run behind the design load, read every DT_OUT (not run again).
+    without = ctx.turbine_run(seed=1)
+    Omega = float(without.attrs["trim_rotor_speed_rpm"]) * 2 * math.pi / 60
+    base = cp.design_objectives(t16._decimated(without, cp.DT_OUT), Omega)
+    note = rows[f"turbine16: change of the DEL of {cp.DEL_CHANNEL} (m = 10)"].note
+    assert f"{100 * cp.one_p_share(base):.1f} %" in note
