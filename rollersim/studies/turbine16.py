@@ -518,7 +518,8 @@ def section43(ctx: Context, head: dict, opt_a: dict) -> tuple[list[Comparison], 
     worse = PAPER_DESIGN if better == CONSISTENT_DESIGN else CONSISTENT_DESIGN
     flag = ev.flagged(*best)
     where = "a grid point" if best in {ev.key(x, y) for x in fr_axis for y in mu_axis} else "a point of the search"
-    where = {keys[PAPER_DESIGN]: "(a) itself", keys[CONSISTENT_DESIGN]: "(b) itself, the search's start"}.get(best, where)
+    itself = {keys[PAPER_DESIGN]: "(a) itself", keys[CONSISTENT_DESIGN]: "(b) itself, the search's start"}
+    where = itself.get(best, where)
     lines = [
         f"**Section 4.3 reworked** (seed {SEED}, {ctx.size.t:g} s, m = {MASS_RATIO:g} m0 at x0 = {X0:g} m; "
         f"turbine16 figures of −IPDefl1 read every {cp.DT_OUT:g} s). (a) the paper's procedure: the 2-DOF optimum "
