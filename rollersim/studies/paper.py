@@ -97,7 +97,8 @@ def report(results: list[StudyResult], ctx: Context, wall_s: float) -> str:
         "# rollersim: the studies of Zhang et al. (2014), Sections 4.1–4.3, beside the paper's numbers",
         "",
         f"Size **{size.name}**: records of {size.t:g} s, Fig. 7 grid {size.grid} × {size.grid}, Figs. 9–10 grid "
-        f"{size.position_grid} × {size.position_grid} at {size.n_x0} + 3 positions, seeds "
+        f"{size.position_grid} × {size.position_grid} at {size.n_x0} + 3 positions, Section 4.3's grid on turbine16 "
+        f"{size.coupled_grid} × {size.coupled_grid} and up to {size.coupled_search} compass-search steps, seeds "
         f"{', '.join(map(str, size.seeds))} for the realisation scatter. Presets: {', '.join(ctx.presets)} "
         "(`paper`: Table 1; `nrel5mw`: rollersim's own modal analysis of the NREL 5 MW blade). "
         f"Wall time {wall_s:.0f} s.",

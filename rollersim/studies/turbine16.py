@@ -516,7 +516,8 @@ def section43(ctx: Context, head: dict, opt_a: dict) -> tuple[list[Comparison], 
     miss = {d: predicted[d] - got[d] for d in predicted}
     better = min(miss, key=lambda d: abs(miss[d]))
     worse = PAPER_DESIGN if better == CONSISTENT_DESIGN else CONSISTENT_DESIGN
-    flag = ev.flagged(*best)
+    # The coupled optimum is never flagged (`best_design`); a reduced model's design may be, and is said so.
+    flags = [f"{d} is flagged: {ev.flagged(*keys[d])}" for d in predicted if ev.flagged(*keys[d])]
     where = "a grid point" if best in {ev.key(x, y) for x in fr_axis for y in mu_axis} else "a point of the search"
     itself = {keys[PAPER_DESIGN]: "(a) itself", keys[CONSISTENT_DESIGN]: "(b) itself, the search's start"}
     where = itself.get(best, where)
@@ -528,7 +529,7 @@ def section43(ctx: Context, head: dict, opt_a: dict) -> tuple[list[Comparison], 
         f"optimum of {OBJECTIVE} on turbine16: a {n} × {n} grid over ωd/ω0 0.85–1.05 × μ 0–0.08 and "
         f"{len(path)} step(s) of the compass search from (b), {len(ev.values)} designs evaluated (the runs of (a) "
         f"reused); the best is {where}"
-        f"{'' if flag is None else f' (flagged: {flag})'}.",
+        f"{''.join(f'; {f}' for f in flags)}.",
         "",
         f"Which model predicts the coupled result: **{better}** — it predicts a {predicted[better]:.1f} % cut of the "
         f"edgewise band for its design and turbine16 gives {got[better]:.1f} % ({miss[better]:+.1f} pp); "

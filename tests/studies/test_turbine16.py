@@ -13,8 +13,10 @@ from rollersim.studies.common import FULL, Context, Size
 
 # 100 s of record after the 30-s start-up: the resonant part needs a few of its decay times 1/(ζω0) ≈ 30 s to
 # show the damper (on 40 s, seed 1's resonant std fell by 2 % only; on 100 s by 21 %, on 600 s by 18 %).
-# Two seeds give the spread. ROLLERSIM_FULL=1 runs the study at full size (600 s, five seeds).
-TINY = Size("tiny", t=100.0, grid=5, position_grid=3, n_x0=2, seeds=(1, 2))
+# Two seeds give the spread. Section 4.3's coupled grid: 2 × 2 (its corners) and the search's start, the least that
+# has a coupled optimum to set beside the two reduced models' (5 turbine16 lanes of 100 s). ROLLERSIM_FULL=1 runs
+# the study at full size (600 s, five seeds, the 9 × 9 grid and the search).
+TINY = Size("tiny", t=100.0, grid=5, position_grid=3, n_x0=2, seeds=(1, 2), coupled_grid=2)
 SIZE = FULL if os.environ.get("ROLLERSIM_FULL") == "1" else TINY
 
 
