@@ -138,6 +138,25 @@ def test_a_narrower_track_flags_designs_from_the_same_store(study, monkeypatch):
     assert ev.values[ev.key(fr, mu)]["edge_std"] == float(ds["edge_std"].where(~ds["flagged"].astype(bool)).min())
 
 
+def test_a_baseline_at_hand_is_not_run_again_and_a_search_of_no_batches_is_its_start(study, monkeypatch):
+    # rollersim paper's Section 4.3 passes the turbine13 run behind its load as the baseline, and searches no step
+    # at --quick: neither runs anything here (the grid is in the store, the start is a grid point).
+    opt, store = study
+    monkeypatch.setattr(turbine_run, "run_lanes", lambda *a, **k: pytest.fail("nothing to run"))
+    given = {k: (2.0 * v if k == "edge_std" else v) for k, v in opt.baseline.items()} | {
+        "theta_max": math.nan, "rotations": 0.0, "diverged": 0.0,
+    }  # fmt: skip
+    ev = cp.Evaluations(PROBLEM)
+    ds = cp.coupled_grid(PROBLEM, FREQ_RATIO, MU, store, progress=False, evaluations=ev, baseline=given)
+    assert ev.baseline["edge_std"] == ds.attrs["baseline_edge_std"] == 2.0 * opt.baseline["edge_std"]
+    n = len(ev.values)
+    step = (float(np.min(np.diff(FREQ_RATIO))), float(np.min(np.diff(MU))))  # the study's search's (its store)
+    assert cp.local_search(PROBLEM, "edge_std", START, step, ev, store, batches=0) == []
+    assert len(ev.values) == n
+    with pytest.raises(InputError, match="batches = 17"):
+        cp.local_search(PROBLEM, "edge_std", START, step, ev, store, batches=17)
+
+
 def test_dask_cluster_gives_the_local_bits(study, tmp_path):
     from distributed import LocalCluster  # noqa: PLC0415
 
