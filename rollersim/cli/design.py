@@ -15,7 +15,7 @@ def _values(name: str, text: str) -> tuple[float, ...]:
 
 
 def _climate(args: argparse.Namespace):
-    """The climate of --iec-class / --weibull / --bin-table (one of them), with --turbulence-class."""
+    """The climate of --iec-class / --weibull / --bin-table (one of them), with --class (its turbulence class)."""
     from rollersim.core.validation import InputError  # noqa: PLC0415
     from rollersim.wind import climate  # noqa: PLC0415
 

@@ -222,7 +222,7 @@ def _verified(lib: Path) -> bool:
         return False
 
 
-def compile_library(fn: ca.Function, what: str | None = None, links: tuple[Path, ...] = ()) -> Path | None:
+def compile_library(fn: ca.Function, what: str | None = None, *, links: tuple[Path, ...] = ()) -> Path | None:
     """Compile `fn` (CasADi's C of it) into a shared library in the cache; None if impossible (`compile_source`).
 
     `what` names it in the one-line compile notice. `links` are cached libraries that `fn` calls as

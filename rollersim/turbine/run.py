@@ -126,7 +126,7 @@ class _Compiled:
             else:
                 sx = c.model.function("xdot_coeffs", c.variant)
                 linked = build(ca.external(sx.name(), str(structure)))
-                self.library, name = compile_library(linked, what, (structure,)), linked.name()
+                self.library, name = compile_library(linked, what, links=(structure,)), linked.name()
             self.cfn = load_library(self.library, name) if self.library is not None else None
         self.backend = "compiled" if self.cfn is not None else "vm"
 

@@ -120,7 +120,7 @@ def test_linked_library_calls_its_dependency_and_is_keyed_by_it(cache):
     inner = artefacts.compile_library(_square())
     x = ca.MX.sym("x")
     outer = ca.Function("rollersim_test_outer", [x], [ca.external("rollersim_test_square", str(inner))(x) + 1])
-    lib = artefacts.compile_library(outer, (inner,))
+    lib = artefacts.compile_library(outer, links=(inner,))
     assert lib is not None
     assert lib != artefacts.compile_library(outer)  # the link flags are part of the key
     y = np.zeros(1)
