@@ -458,7 +458,10 @@ def section43(ctx: Context, head: dict, opt_a: dict) -> tuple[list[Comparison], 
     start = (b["freq_ratio"] * b["omega_ref"] / omega0, b["mu"])
     n = ctx.size.coupled_grid
     fr_axis, mu_axis = np.linspace(0.85, 1.05, n), np.linspace(0.0, 0.08, n)
+    # The kernel's identity is in the store's key: the study's store is a cache, and after an upgrade of the
+    # models or loops a new one starts (the store itself refuses to mix results of two kernels).
     ident = {"problem": problem.describe(), "grid": n, "start": start, "search": ctx.size.coupled_search}
+    ident["kernel"] = cp.kernel_identity(problem)
     store = ctx.store_root / "coupled" / hashlib.sha256(json.dumps(ident, default=str).encode()).hexdigest()[:24]
     t0 = time.perf_counter()
     evaluated_a = dict(ev.values)
