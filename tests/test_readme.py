@@ -77,6 +77,12 @@ RESIZE = (
     ("duration=631.0", "duration=41.0"),  # both fields: the 30-s start-up + 10 s + one step
     ("t=600)", "t=10)"),
     ('load="synthetic", method="ipopt")', 'load="synthetic", method="ipopt", t_end=60.0)'),
+    # The coupled optimisation: 5 s of record, a 2 x 2 grid, the search from a given start (no 2-DOF optimum).
+    (
+        'cp.CoupledProblem(V0=15.0, seed=1, t=600.0), objective="del")',
+        'cp.CoupledProblem(V0=15.0, seed=1, t=5.0), objective="del", freq_ratio=(0.95, 1.0), mu=(0.02, 0.04), '
+        "start=(0.95, 0.02))",
+    ),
 )
 
 
