@@ -360,15 +360,6 @@ def band_std(x: np.ndarray, dt: float, band: tuple[float, float]) -> float:
     return float(np.sqrt(2 * np.sum(np.abs(X[sel]) ** 2)) / x.size)
 
 
-def band_pass(x: np.ndarray, dt: float, band: tuple[float, float]) -> np.ndarray:
-    """`x` (mean removed) with only the FFT bins within `band` (Hz) kept."""
-    x = np.asarray(x, float) - np.mean(x)
-    X = np.fft.rfft(x)
-    f = np.fft.rfftfreq(x.size, dt)
-    X[(f < band[0]) | (f > band[1])] = 0.0
-    return np.fft.irfft(X, x.size)
-
-
 def weight_direction(root_moment: np.ndarray, azimuth_deg: np.ndarray) -> np.ndarray:
     """The unit 1P function u(t) along which a weight on blade 1 moves RootMxc1: the phase of its 1P part.
 
@@ -1016,11 +1007,6 @@ def _stores(result: DesignResult, outputs) -> None:
         attrs={"objective": s.objective, "reduced_model": REDUCED_MODEL},
     )
     lds.to_netcdf(outputs.path("landscape.nc"), engine="scipy")
-
-
-def _mode_labels(rows: list[dict]) -> list[str]:
-    """The mode labels of the linearisation rows (keys ``<label>_with`` / ``<label>_without``)."""
-    return sorted({k.rsplit("_", 1)[0] for row in rows for k in row if k.endswith(("_with", "_without"))})
 
 
 def _figures(result: DesignResult, outputs) -> list[str]:
