@@ -263,6 +263,18 @@ def design_findings(blade: BladeModal, damper: RollerDamper | LinearTMD) -> list
     return found
 
 
+def check_untuned(blade: BladeModal, damper: RollerDamper) -> None:
+    """Refuse a roller on the errors that do not depend on its tuning: gravity, mass and body, not its track.
+
+    For a check before the frequency the roller is tuned to is known (a turbine's coupled mode, which a
+    linearisation gives): Re, and with it the track, follow that frequency; m, me, r and the section at x0 do not.
+    No warnings: `check_design` gives them once the tuning is known.
+    """
+    for f in _gravity_findings(blade, damper) + _mass_findings(blade, damper) + _body_findings(blade, damper):
+        if f.error:
+            raise InputError(f.message)
+
+
 def _warning_lines(findings: list[Finding]) -> dict[str, str]:
     """One line per field of the warnings among `findings`, their texts joined."""
     by_field: dict[str, list[Finding]] = defaultdict(list)

@@ -50,6 +50,33 @@ def _load(args: argparse.Namespace, x0: float, progress=None):
                            f0_part=args.f0_part)  # fmt: skip
 
 
+def _check_designs_early(args: argparse.Namespace, designs) -> None:
+    """Refuse a design before a turbine load's run, its loads and its linearisation, are computed.
+
+    `designs`: (label, m/m0, x0, ωd/ω, μ). The consistent model's blade waits for the linearisation:
+    `rollersim.turbine.reduced.check_design` refuses what no coupled mode could build; the preset of the paper
+    model and of the synthetic load is checked in full. A load file's blade is checked where it is made.
+    """
+    from rollersim.cli.simulate import TURBINE_LOAD, turbine_load_spec  # noqa: PLC0415
+
+    if args.load not in (TURBINE_LOAD, "synthetic"):
+        return
+    from rollersim.blade import params, plausibility  # noqa: PLC0415
+    from rollersim.core.validation import InputError  # noqa: PLC0415
+    from rollersim.turbine.reduced import check_design  # noqa: PLC0415
+
+    V0 = turbine_load_spec(args).V0 if args.load == TURBINE_LOAD else None
+    for label, mr, x0, fr, mu in designs:
+        try:
+            if args.load == TURBINE_LOAD and args.reduced_model == "consistent":
+                check_design(V0, mr, fr, mu, x0=x0, x0_origin=args.x0_origin)
+            else:
+                blade = params.preset(args.preset, x0=x0, x0_origin=args.x0_origin)
+                plausibility.check_untuned(blade, params.RollerDamper.from_tuning(blade, mr, fr, mu))
+        except InputError as exc:
+            raise InputError(f"case {label}: {exc}") from None
+
+
 def _check_reduced(args: argparse.Namespace, turbine: bool) -> None:
     """`rollersim.cli.simulate.check_reduced_options` for a generated turbine load or a turbine run's file."""
     from rollersim.cli.simulate import check_reduced_options  # noqa: PLC0415
@@ -120,6 +147,8 @@ def register(subparsers) -> None:
 
 def run_sweep(args: argparse.Namespace) -> int:
     """``rollersim sweep``: run or resume the sweep, write sweep.nc and fig7.png into --out."""
+    import itertools  # noqa: PLC0415
+
     from rollersim.core.outputs import OutputSet  # noqa: PLC0415
     from rollersim.core.progress import Progress  # noqa: PLC0415
     from rollersim.core.validation import InputError, check_int, check_range  # noqa: PLC0415
@@ -140,6 +169,13 @@ def run_sweep(args: argparse.Namespace) -> int:
     _check_load(args)
     grid = sw.Grid(**_axes(args, sw.DIMS))
     _check_synthetic_dt(args)
+    _check_designs_early(
+        args,
+        (
+            (f"m/m0 = {mr:g}, x0 = {x0:g} m, omega_d/omega0 = {fr:g}", mr, x0, fr, min(grid.mu))
+            for mr, x0, fr in itertools.product(grid.mass_ratio, grid.x0, grid.freq_ratio)
+        ),
+    )
     with nullcontext() if args.no_progress else Progress("turbine loads") as report:
         load, reduced = _load(args, grid.x0[0], progress=report)
     eps = {} if args.eps is None else {"eps": args.eps}
@@ -182,7 +218,7 @@ def run_optimize(args: argparse.Namespace) -> int:
     from rollersim.cli.simulate import check_x0  # noqa: PLC0415
     from rollersim.core.progress import Progress  # noqa: PLC0415
     from rollersim.core.validation import InputError, check_int, check_range  # noqa: PLC0415
-    from rollersim.optimize.api import optimize  # noqa: PLC0415
+    from rollersim.optimize.api import optimize, parse_axis  # noqa: PLC0415
     from rollersim.optimize.ipopt import SCAN_POINTS  # noqa: PLC0415
     from rollersim.optimize.problem import DESIGN  # noqa: PLC0415
 
@@ -211,6 +247,10 @@ def run_optimize(args: argparse.Namespace) -> int:
         _axes(args, ("freq_ratio", "mu"))
     _check_load(args)
     _check_synthetic_dt(args)
+    # The lowest ωd/ω of the search (the largest Re) and the least friction: what the optimiser may reach.
+    fr, mu = (min(parse_axis(f"--{k}", getattr(args, k.replace("-", "_")))) for k in ("freq-ratio", "mu"))
+    label = f"m/m0 = {args.mass_ratio:g}, omega_d/omega0 = {fr:g}"
+    _check_designs_early(args, [(label, args.mass_ratio, args.x0, fr, mu)])
     with Progress("turbine loads") as report:
         load, reduced = _load(args, args.x0, progress=report)
     opt = optimize(

@@ -243,9 +243,14 @@ def run(args: argparse.Namespace) -> int:
 
         reduced = reduced_inputs(args.load, model=args.reduced_model, part=args.f0_part, preset=args.preset)
     if args.reduced_model == "consistent" and spec is not None:
-        from rollersim.turbine.reduced import consistent_blade  # noqa: PLC0415
+        from rollersim.turbine.reduced import check_design, consistent_blade  # noqa: PLC0415
 
-        # The turbine's blade at its coupled mode needs the operating point only, not the load: checked first.
+        # The turbine's blade at its coupled mode needs the operating point only, not the load: checked first,
+        # and a roller no coupled mode could build is refused before the linearisation is computed.
+        check_design(
+            spec.V0, args.mass_ratio, args.freq_ratio, args.mu, x0=args.x0, x0_origin=args.x0_origin,
+            layout=args.layout, r=args.r, alpha=args.alpha, R0=args.R0,
+        )  # fmt: skip
         blade = consistent_blade(spec.V0, x0=args.x0, x0_origin=args.x0_origin)
     elif reduced is not None:
         blade = reduced.blade(args.x0, args.x0_origin)

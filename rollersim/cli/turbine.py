@@ -172,7 +172,7 @@ def _damper(args: argparse.Namespace):
     from rollersim.blade import params, plausibility  # noqa: PLC0415
 
     if args.deck is None:
-        from rollersim.turbine.reduced import consistent_blade  # noqa: PLC0415
+        from rollersim.turbine.reduced import check_design, consistent_blade  # noqa: PLC0415
 
         if args.wind in (None, "steady", "turbulent"):
             V0 = V0_DEFAULT if args.V0 is None else args.V0
@@ -180,6 +180,8 @@ def _damper(args: argparse.Namespace):
             from rollersim.wind.turbsim import read_bts  # noqa: PLC0415
 
             V0 = read_bts(args.wind).u_hub
+        # Refused before the linearisation when no coupled mode could make it buildable.
+        check_design(V0, args.mass_ratio, args.freq_ratio, args.mu, x0=args.x0, x0_origin=args.x0_origin)
         blade = consistent_blade(V0, x0=args.x0, x0_origin=args.x0_origin)
     else:
         blade = params.preset("nrel5mw", x0=args.x0, x0_origin=args.x0_origin)

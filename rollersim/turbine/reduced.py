@@ -103,11 +103,16 @@ def _key(V0: float, n_azimuth: int, t_settle: float) -> str:
     return hashlib.sha256((json.dumps(record, sort_keys=True) + source_digest()).encode()).hexdigest()
 
 
+def _structural_of(c) -> tuple[float, float, float, float]:
+    """(m0, c0, k0, Ω0) of `structural_blade` for the coupled run set-up `c` (`rollersim.turbine.run.build`)."""
+    attrs = {f"p_{k}": float(v) for k, v in zip(c.model.param_names, c.p[: c.n_model], strict=True)}
+    return structural_blade(attrs | {"operating_rotor_speed": c.op.rotor_speed})
+
+
 def _from_linearization(lin, c) -> CoupledEdge:
     """The coupled mode of `lin`, with the structural 2-DOF blade of the coupled run `c` it linearised."""
     modes = [lin.mode(label) for label in EDGE_WHIRLS]
-    attrs = {f"p_{k}": float(v) for k, v in zip(c.model.param_names, c.p[: c.n_model], strict=True)}
-    m0, c0, k0, _ = structural_blade(attrs | {"operating_rotor_speed": c.op.rotor_speed})
+    m0, c0, k0, _ = _structural_of(c)
     return CoupledEdge(
         wind_speed=float(lin.wind_speed),
         rotor_speed=float(c.op.rotor_speed),
@@ -292,6 +297,50 @@ def turbine_reduced(
 
     _check(model, DEFAULT_PART if part is None else part)  # before the load is generated
     return reduced_inputs(cached_loads(spec, progress=progress), model=model, part=part, preset=preset)
+
+
+#: How far above the blade's structural rotating-frame edgewise frequency `check_design` lets the coupled one lie:
+#: the NREL 5 MW's aerodynamic stiffness and drive-train coupling move it by about 1 % (1.0985 Hz coupled at
+#: 15 m/s against 1.104 Hz structural at 12.1 rpm), so 25 % leaves room for any turbine deck.
+TUNING_CHECK_MARGIN = 1.25
+
+
+@functools.lru_cache(maxsize=8)
+def _structural_at(V0: float) -> tuple[float, float, float]:
+    """(m0, k0, Ω0) of the steady operating point's structural blade at `V0` (m/s), for `check_design`."""
+    from rollersim.turbine import run  # noqa: PLC0415
+
+    run.check_wind_speed("V0", V0)
+    m0, _, k0, Omega = _structural_of(run.build(V0))
+    return m0, k0, Omega
+
+
+def check_design(
+    V0: float, mass_ratio: float, freq_ratio: float, mu: float, *, x0: float = 45.0, x0_origin: str = "hub", **body
+) -> None:
+    """Refuse a roller no coupled edgewise frequency could make buildable, before the linearisation is computed.
+
+    The steady operating point (about 2 s, no compile) gives the structural blade and Ω. eq. (24) gives
+    Re = x0 Ω² / ωd², so Re < x0 needs ωd = (ωd/ω) ω > Ω whatever x0: with the coupled ω taken
+    `TUNING_CHECK_MARGIN` above the structural one, only a tuning the exact check (`RollerDamper.from_tuning`)
+    would refuse is refused here. The errors that do not depend on the tuning (gravity, mass, the roller's body
+    against the section: `rollersim.blade.plausibility.check_untuned`) are exact. `body`: `layout`, `r`, `alpha`,
+    `R0` of `RollerDamper.from_tuning`.
+    """
+    from rollersim.blade import params, plausibility  # noqa: PLC0415
+
+    m0, k0, Omega = _structural_at(float(V0))
+    omega_hi = TUNING_CHECK_MARGIN * math.sqrt(k0 / m0 - Omega**2)  # rotating frame, eq. (21)
+    structural = replace(params.nrel5mw(x0=x0, x0_origin=x0_origin, Omega=Omega), m0=m0, omega_ref=omega_hi)
+    if freq_ratio * omega_hi <= Omega:
+        raise InputError(
+            f"damper.Re >= {structural.x0_hub * Omega**2 / (freq_ratio * omega_hi) ** 2:g} m from eq. (24) must "
+            f"be < x0 = {structural.x0_hub:g} m: freq_ratio = {freq_ratio:g} puts ωd below the rotor speed "
+            f"Ω = {Omega:.4g} rad/s at V0 = {V0:g} m/s; raise freq_ratio well above "
+            f"{Omega / omega_hi * TUNING_CHECK_MARGIN:.3g}"
+        )
+    damper = params.RollerDamper.from_tuning(structural, mass_ratio, freq_ratio, mu, **body)
+    plausibility.check_untuned(structural, damper)
 
 
 def consistent_blade(V0: float = 15.0, *, x0: float = 45.0, x0_origin: str = "hub"):

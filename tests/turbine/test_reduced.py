@@ -51,6 +51,22 @@ def test_the_consistent_blade_has_the_coupled_modes_frequency_and_damping_in_the
     assert "coupled edgewise frequency in the rotating frame" in blade.tuning_reference
 
 
+def test_the_design_precheck_refuses_only_what_the_coupled_mode_refuses_and_never_linearises(edge, monkeypatch):
+    from rollersim.core.validation import InputError  # noqa: PLC0415
+    from rollersim.turbine import aeroelastic  # noqa: PLC0415
+
+    monkeypatch.setattr(aeroelastic, "linearize", lambda *a, **k: pytest.fail("the pre-check linearised"))
+    blade = rd.consistent_blade(15.0, x0=45.0)
+    boundary = blade.Omega / edge.frequency  # eq. (24): Re < x0 exactly when ωd > Ω
+    params.RollerDamper.from_tuning(blade, 0.02, 1.001 * boundary, 0.031)  # the exact check accepts it ...
+    rd.check_design(15.0, 0.02, 1.001 * boundary, 0.031)  # ... and so does the pre-check
+    low = boundary / (1.001 * rd.TUNING_CHECK_MARGIN)
+    with pytest.raises(InputError, match=r"^damper\.Re >= .* must be < x0 = 45 m"):
+        rd.check_design(15.0, 0.02, low, 0.031)
+    with pytest.raises(InputError, match=r"^damper\.Re = .* must be < x0 = 45 m"):
+        params.RollerDamper.from_tuning(blade, 0.02, low, 0.031)  # what it refuses, the exact check refuses
+
+
 @pytest.mark.parametrize(
     "argv", [["simulate"], ["sweep", "--load", "turbine"], ["optimize", "--load", "turbine"]], ids=lambda a: a[0]
 )
@@ -88,3 +104,32 @@ def test_every_f0_path_agrees_on_its_default(counted_loads, edge, tmp_path, caps
     argv = ["simulate", "--load", str(path), "--f0-part", "aero", "--reduced-model", "paper"]
     assert main([*argv, "--out", str(tmp_path / "aero")]) == 0
     assert re.search(r"reduced model 'paper'.*f0 part 'aero'", capsys.readouterr().out)
+
+
+@pytest.mark.parametrize(
+    ("argv", "field"),
+    [
+        (["simulate", "--freq-ratio", "0.1"], "damper.Re >= "),
+        (["simulate", "--mass-ratio", "0.5"], "damper.r = "),
+        (["turbine", "--damper", "--mass-ratio", "0.5"], "damper.r = "),
+        (["sweep", "--load", "turbine", "--freq-ratio", "0.1,0.9"], "omega_d/omega0 = 0.1: damper.Re >= "),
+        (["sweep", "--load", "turbine", "--mass-ratio", "0.5", "--reduced-model", "paper"], "damper.r = "),
+        (["optimize", "--load", "turbine", "--mass-ratio", "0.5"], "damper.r = "),
+        (["optimize", "--load", "turbine", "--freq-ratio", "0.1:0.9:3"], "damper.Re >= "),
+    ],
+    ids=lambda v: "-".join(v) if isinstance(v, list) else None,
+)
+def test_a_turbine_loads_design_is_refused_before_its_loads_or_linearisation(argv, field, monkeypatch, tmp_path,
+                                                                            capsys):  # fmt: skip
+    from rollersim.turbine import aeroelastic, run  # noqa: PLC0415
+
+    monkeypatch.setattr(aeroelastic, "linearize", lambda *a, **k: pytest.fail("linearised before the check"))
+    monkeypatch.setattr(rd, "turbine_reduced", lambda *a, **k: pytest.fail("made the loads before the check"))
+    monkeypatch.setattr(run, "turbine", lambda *a, **k: pytest.fail("ran the turbine before the check"))
+    out = ["--out", str(tmp_path / ("o.nc" if argv[0] == "turbine" else "o"))] if argv[0] != "optimize" else []
+    assert main([*argv, *out]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1, err  # one line, no compile notice before it
+    assert err[0].startswith("rollersim: error: ")
+    assert field in err[0]
+    assert list(tmp_path.iterdir()) == []
