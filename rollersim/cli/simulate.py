@@ -251,6 +251,9 @@ def run(args: argparse.Namespace) -> int:
             spec.V0, args.mass_ratio, args.freq_ratio, args.mu, x0=args.x0, x0_origin=args.x0_origin,
             layout=args.layout, r=args.r, alpha=args.alpha, R0=args.R0,
         )  # fmt: skip
+        from rollersim.turbine.loads import prefetch  # noqa: PLC0415
+
+        prefetch(spec)  # the loads' C compiles, beside the linearisation that the blade needs
         blade = consistent_blade(spec.V0, x0=args.x0, x0_origin=args.x0_origin)
     elif reduced is not None:
         blade = reduced.blade(args.x0, args.x0_origin)

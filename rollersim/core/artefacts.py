@@ -41,6 +41,12 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 #: (casadi_sq, casadi_sign), which a default-visibility -fPIC library calls through the PLT: 15 % faster;
 #: GCC_HASCLASSVISIBILITY makes CasADi's entry points (CASADI_SYMBOL_EXPORT) stay visible.
 CFLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=hidden", "-DGCC_HASCLASSVISIBILITY")
+#: For Functions evaluated once per stored sample, not per RK4 stage (a turbine run's outputs): -O1 compiles
+#: turbine13's outputs in 6.2 s of CPU instead of 11.2 s at -O3 and ran them as fast (0.45-0.65 s a 1024-sample
+#: chunk either way, measured); IEEE semantics hold at every level without -ffast-math, so the values are the same.
+CFLAGS_ONCE_PER_SAMPLE = ("-O1", *CFLAGS[1:])
+#: gcc's CPU at -O1 against -O3 on this project's generated C (turbine13's outputs and loop: 6.2/11.2, 5.6/8.6).
+_O1_COST = 0.6
 #: A compile taking longer is stopped and the run goes on in CasADi's VM (s; ``$ROLLERSIM_CC_TIMEOUT`` overrides
 #: it). The biggest compile here, turbine16's chunk, takes ~20 s on an idle core and took 69 s and 79 s cold
 #: on this project's shared 2-core VM at load 5; 600 s is 7.5 times the loaded figure and 30 times the idle
@@ -222,17 +228,20 @@ def _verified(lib: Path) -> bool:
         return False
 
 
-def compile_library(fn: ca.Function, what: str | None = None, *, links: tuple[Path, ...] = ()) -> Path | None:
+def compile_library(
+    fn: ca.Function, what: str | None = None, *, links: tuple[Path, ...] = (), flags: tuple[str, ...] = CFLAGS
+) -> Path | None:
     """Compile `fn` (CasADi's C of it) into a shared library in the cache; None if impossible (`compile_source`).
 
     `what` names it in the one-line compile notice. `links` are cached libraries that `fn` calls as
     `casadi.external` Functions: the library is linked against them (found again at load time by their folder,
-    the run path). Their paths carry their content hash, so they are part of this library's key.
+    the run path). Their paths carry their content hash, so they are part of this library's key. `flags`:
+    `CFLAGS`, or `CFLAGS_ONCE_PER_SAMPLE` for a Function off the hot path.
     """
     cg = ca.CodeGenerator(f"{fn.name()}.c")
     cg.add(fn)
     linked = tuple(f for lib in links for f in (f"-L{lib.parent}", f"-l:{lib.name}", f"-Wl,-rpath,{lib.parent}"))
-    return compile_source(fn.name(), cg.dump(), CFLAGS, (*linked, "-lm"), what=what)
+    return compile_source(fn.name(), cg.dump(), flags, (*linked, "-lm"), what=what)
 
 
 def compile_source(
@@ -276,15 +285,16 @@ def compile_rate() -> float:
     return rate if math.isfinite(rate) and rate > 0 else COMPILE_RATE_DEFAULT
 
 
-def compile_estimate(n_bytes: int) -> float:
-    """The expected wall time (s) of compiling `n_bytes` of C source: size over `compile_rate`."""
-    return n_bytes / compile_rate()
+def compile_estimate(n_bytes: int, flags: tuple[str, ...] = CFLAGS) -> float:
+    """The expected wall time (s) of compiling `n_bytes` of C source with `flags`: size over `compile_rate`."""
+    return n_bytes / compile_rate() * (_O1_COST if "-O1" in flags else 1.0)
 
 
-def _record_rate(n_bytes: int, seconds: float) -> None:
-    """Keep the rate of a compile of `n_bytes` that took `seconds`, averaged with the one before (halves)."""
+def _record_rate(n_bytes: int, seconds: float, flags: tuple[str, ...]) -> None:
+    """Keep the -O3 rate of a compile of `n_bytes` that took `seconds`, averaged with the one before (halves)."""
     if seconds < _RATE_MIN_S:
         return
+    seconds /= _O1_COST if "-O1" in flags else 1.0
     from rollersim.core.outputs import atomic_write_text  # noqa: PLC0415  (outputs needs no compile)
 
     measured = n_bytes / seconds
@@ -301,7 +311,7 @@ def _build(
     # The first run of a model waits for its compile: say so, once, with the time it will take here.
     n_bytes = len(text.encode())
     print(
-        f"rollersim: compiling the {what} once (about {max(1, round(compile_estimate(n_bytes)))} s)",
+        f"rollersim: compiling the {what} once (about {max(1, round(compile_estimate(n_bytes, flags)))} s)",
         file=sys.stderr,
         flush=True,
     )
@@ -331,7 +341,7 @@ def _build(
         if rc != 0 or not lib.is_file():
             _Fallback.warn(f"compiling {name} with {cc[0]} failed:\n{output[-2000:]}")
             return None
-        _record_rate(n_bytes, time.monotonic() - start)
+        _record_rate(n_bytes, time.monotonic() - start, flags)
         side = Path(tmp) / "lib.so.sha256"
         side.write_text(manifest.file_sha256(lib) + "\n", encoding="ascii")
         # Digest first, library second: a reader that finds the library finds its digest too. Both are

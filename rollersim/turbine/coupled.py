@@ -84,7 +84,17 @@ def operating_point(
         The steady BEM or a trim solve failed, naming the station and the wind speed.
     """
     V = check_range("V0", wind_speed, 0, lo_open=True, unit="m/s")
-    op = steady_operating_point(bem, V, controller, cone=cone, tilt=tilt)
+    return _operating_point(V, bem.blade, bem.options, controller, float(cone), float(tilt))
+
+
+@functools.lru_cache(maxsize=64)
+def _operating_point(V: float, blade, options, controller: Baseline, cone: float, tilt: float) -> OperatingPoint:
+    """`operating_point` once per (V, blade, BEM options, controller, cone, tilt) in a process.
+
+    A command builds the same operating point several times (its checks, the linearisation, the loads' compile
+    and run); each trim is some 80 steady BEM solves. A blade is its own key (a deck read again is a new blade).
+    """
+    op = steady_operating_point(BEM(blade, options), V, controller, cone=cone, tilt=tilt)
     region = "3" if op["pitch"] > 0 else "2"
     return OperatingPoint(
         V, op["rotor_speed"], op["pitch"], op["gen_torque"], region, op["aero_torque"], op["thrust"], op["power_mech"]

@@ -18,7 +18,7 @@ Two reduced models of blade 1's edgewise motion in the coupled turbine (`REDUCED
 consistent one from the cached turbine loads of (V0, I, seed, t). `band_std` and `reproduction` measure how
 well a reduced model reproduces the turbine's edgewise motion of blade 1, band by band.
 
-The linearisation takes about half a minute; `coupled_edge` caches its figures in
+The linearisation takes about 8 s (its settling run in the VM, no compile); `coupled_edge` caches its figures in
 ``rollersim.core.artefacts.cache_dir() / "reduced"`` under the sha256 of everything they depend on.
 """
 
@@ -152,7 +152,10 @@ def coupled_edge(V0: float = 15.0, *, n_azimuth: int | None = None, t_settle: fl
     except (OSError, ValueError, TypeError):
         pass
     c = run.build(float(V0))  # the steady operating point's structural blade (and the setup's checks) first
-    edge = _from_linearization(ae.linearize(float(V0), n_azimuth=n_azimuth, t_settle=t_settle), c)
+    # The settling run in CasADi's VM: 35 s of turbine13 take 2 s there, against a 12-s compile of a loop that
+    # only steady wind uses; the whirls' figures come out the same to 16 digits (measured at 15 m/s).
+    lin = ae.linearize(float(V0), n_azimuth=n_azimuth, t_settle=t_settle, backend="vm")
+    edge = _from_linearization(lin, c)
     path.parent.mkdir(parents=True, exist_ok=True)
     with output_file(path, replaceable=True) as staged:
         Path(staged).write_text(json.dumps(asdict(edge)))
@@ -293,9 +296,13 @@ def turbine_reduced(
     spec, *, model: str = DEFAULT_REDUCED_MODEL, part: str | None = None, preset: str = "paper", progress=None
 ) -> ReducedInputs:
     """`reduced_inputs` on the cached turbine loads of the `rollersim.turbine.loads.LoadSpec` `spec`."""
-    from rollersim.turbine.loads import DEFAULT_PART, cached_loads  # noqa: PLC0415
+    from rollersim.turbine.loads import DEFAULT_PART, cached_loads, prefetch  # noqa: PLC0415
 
     _check(model, DEFAULT_PART if part is None else part)  # before the load is generated
+    if model == "consistent" and spec.wind_file is None:
+        # The linearisation (CasADi's VM) beside the loads' C compiles, not after them.
+        prefetch(spec)
+        coupled_edge(float(spec.V0))
     return reduced_inputs(cached_loads(spec, progress=progress), model=model, part=part, preset=preset)
 
 

@@ -33,7 +33,14 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from rollersim.core.artefacts import CFunction, cache_dir, compile_library, load_library
+from rollersim.core.artefacts import (
+    CFLAGS,
+    CFLAGS_ONCE_PER_SAMPLE,
+    CFunction,
+    cache_dir,
+    compile_library,
+    load_library,
+)
 from rollersim.core.validation import InputError, as_written, check_finite, check_memory, check_range
 from rollersim.kernel.rk4 import DivergedError
 from rollersim.turbine import channels as ch
@@ -114,7 +121,12 @@ class _Compiled:
     """
 
     def __init__(
-        self, c: Coupled, build: Callable[[ca.Function | None], ca.Function], backend: str, what: str | None = None
+        self,
+        c: Coupled,
+        build: Callable[[ca.Function | None], ca.Function],
+        backend: str,
+        what: str | None = None,
+        flags: tuple[str, ...] = CFLAGS,
     ):
         self.fn = build(None)
         self.cfn: CFunction | None = None
@@ -122,16 +134,18 @@ class _Compiled:
         if backend == "compiled":
             structure = _structure_library(c)
             if structure is None:
-                self.library, name = compile_library(self.fn, what), self.fn.name()
+                self.library, name = compile_library(self.fn, what, flags=flags), self.fn.name()
             else:
                 sx = c.model.function("xdot_coeffs", c.variant)
                 linked = build(ca.external(sx.name(), str(structure)))
-                self.library, name = compile_library(linked, what, links=(structure,)), linked.name()
+                self.library, name = compile_library(linked, what, links=(structure,), flags=flags), linked.name()
             self.cfn = load_library(self.library, name) if self.library is not None else None
         self.backend = "compiled" if self.cfn is not None else "vm"
 
 
-_COMPILED: dict = {}
+#: structure_key → the Future of its `_Compiled`: a build under way (`prefetch`) is waited for, not repeated.
+_COMPILED: dict[tuple, concurrent.futures.Future] = {}
+_COMPILED_LOCK = threading.Lock()
 _STRUCTURES: dict = {}
 _STRUCTURES_LOCK = threading.Lock()
 
@@ -159,17 +173,50 @@ def _compiled(c: Coupled, what: str, backend: str) -> _Compiled:
     and one compiled library.
     """
     key = (*structure_key(c), what, backend)
-    if key not in _COMPILED:
+    with _COMPILED_LOCK:
+        pending = _COMPILED.get(key)
+        if pending is None:
+            pending = _COMPILED[key] = concurrent.futures.Future()
+            mine = True
+        else:
+            mine = False
+    if not mine:
+        return pending.result()
+    try:
         if what == "chunk":
-            build = functools.partial(chunk_function, c, CHUNK)
+            build, flags = functools.partial(chunk_function, c, CHUNK), CFLAGS
         else:
 
             def build(xdot):
                 return observe_function(c, xdot).map(CHUNK, [False, False, False, True, True, True], [False])
 
+            flags = CFLAGS_ONCE_PER_SAMPLE  # evaluated once per stored sample, not per stage
         label = f"{c.model.name} model" + ("" if what == "chunk" else "'s outputs")
-        _COMPILED[key] = _Compiled(c, build, backend, label)
-    return _COMPILED[key]
+        pending.set_result(_Compiled(c, build, backend, label, flags))
+    except BaseException as exc:
+        with _COMPILED_LOCK:
+            del _COMPILED[key]  # a later call tries again
+        pending.set_exception(exc)
+        raise
+    return pending.result()
+
+
+_PREFETCH: list[concurrent.futures.ThreadPoolExecutor] = []  # made by the first `prefetch`
+
+
+def prefetch(c: Coupled, backend: str = "compiled") -> None:
+    """Start building the compiled loop and outputs of `c` in the background; its run then waits for them.
+
+    For a caller with other work before the run (a linearisation, the wind field): the compiler is a
+    subprocess, so its two builds run beside that work instead of after it. Errors surface in the run.
+    """
+    if backend != "compiled":
+        return
+    with _COMPILED_LOCK:
+        if not _PREFETCH:  # two threads: the loop and the outputs side by side
+            _PREFETCH.append(concurrent.futures.ThreadPoolExecutor(2, thread_name_prefix="rollersim-compile"))
+    for what in ("observe", "chunk"):
+        _PREFETCH[0].submit(_compiled, c, what, backend)
 
 
 def run(
@@ -294,6 +341,34 @@ def run_lanes(
             Zk[j][0] = Z0[j]
     w = 1 if keep[0] == 0 else 0
     dt_arr = np.array([dt])
+    # The outputs of the stored samples, block by block while the loop runs on (a second thread: ctypes releases
+    # the GIL), on the wind data the loop sampled at their instants (the same values `c.wind.data` gives there).
+    L = load_parameters(c.turbine, c.op.rotor_speed)
+    Y = [np.empty((keep.size, observe.fn.size1_out(0))) for _ in lanes]
+    blk_T, blk_D = np.empty(CHUNK), np.empty((CHUNK, c.wind.n_data))
+    blk = {"start": 0, "fill": 0}
+    observing: list[concurrent.futures.Future] = []
+
+    def store_wind(T_rows: np.ndarray, D_rows: np.ndarray) -> None:
+        """Add the stored samples' instants and wind data; a full block goes to the outputs' thread."""
+        for i in range(T_rows.size):
+            blk_T[blk["fill"]], blk_D[blk["fill"]] = T_rows[i], D_rows[i]
+            blk["fill"] += 1
+            if blk["fill"] == CHUNK:
+                flush()
+
+    def flush() -> None:
+        m, k = blk["fill"], blk["start"]
+        if m == 0:
+            return
+        T, D = blk_T.copy(), blk_D.copy()
+        T[m:], D[m:] = T[m - 1], D[m - 1]  # the mapped observe takes whole blocks: the last sample repeated
+        observing.extend(
+            obs_pool.submit(_observe_block, observe, Zk[j], Y[j], k, m, T, D, dt_arr, P[j], L)
+            for j in range(n_lanes)
+            if errors[j] is None
+        )
+        blk["start"], blk["fill"] = k + m, 0
 
     def advance(j: int, D: np.ndarray, T: np.ndarray, k0: int) -> None:
         Zb = Zbuf[j]
@@ -308,7 +383,10 @@ def run_lanes(
 
     if progress is not None:
         progress(0, n_chunks)  # the start: a progress bar times the first chunk too
-    with concurrent.futures.ThreadPoolExecutor(min(workers, n_lanes)) if workers > 1 else nullcontext() as lane_pool:
+    with (
+        concurrent.futures.ThreadPoolExecutor(min(workers, n_lanes)) if workers > 1 else nullcontext() as lane_pool,
+        concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="rollersim-observe") as obs_pool,
+    ):
         for k_chunk in range(n_chunks):
             k0 = k_chunk * CHUNK
             tk = (k0 + np.arange(CHUNK + 1)) * dt
@@ -327,17 +405,21 @@ def run_lanes(
                     Zk[j][w : w + sel.size] = Zbuf[j][sel - k0]
                     Zbuf[j][0] = Zbuf[j][last]
             w += sel.size
+            # The instants of the samples just stored (with the initial state's, stored before the loop).
+            at = np.concatenate([[0], sel]) if k0 == 0 and keep[0] == 0 else sel
+            store_wind(tk[at - k0], D[at - k0])
             if progress is not None:
                 progress(k_chunk + 1, n_chunks)
+        flush()
+        for f in observing:
+            f.result()
     times = keep * dt
-    blocks = _observe_blocks(c, times)
-    L = load_parameters(c.turbine, c.op.rotor_speed)
     out: list[TurbineResult | DivergedError] = []
     for j, cj in enumerate(lanes):
         if errors[j] is not None:
             out.append(errors[j])
             continue
-        Y = _observe_all(observe, Zk[j], blocks, dt, P[j], L)
+        Yj = np.ascontiguousarray(Y[j].T)
         attrs = {
             "model": cj.model.name,
             "variant": cj.variant or "base",
@@ -360,7 +442,7 @@ def run_lanes(
         out.append(
             TurbineResult(
                 t=times,
-                channels={ch_.name: Y[i] for i, ch_ in enumerate(chans)},
+                channels={ch_.name: Yj[i] for i, ch_ in enumerate(chans)},
                 units={x.name: x.unit for x in chans},
                 descriptions={x.name: x.description for x in chans},
                 attrs=attrs,
@@ -369,36 +451,19 @@ def run_lanes(
     return out
 
 
-def _observe_blocks(c: Coupled, times: np.ndarray) -> list[tuple[int, np.ndarray, np.ndarray]]:
-    """The inputs of the mapped observe that every lane shares: per block of `CHUNK` samples (m, T, D)."""
-    n = times.size
-    blocks = []
-    for k in range(0, n, CHUNK):
-        m = min(CHUNK, n - k)
-        T = np.full(CHUNK, times[k + m - 1])
-        T[:m] = times[k : k + m]
-        blocks.append((m, T, np.ascontiguousarray(c.wind.data(T).T)))
-    return blocks
-
-
-def _observe_all(observe: _Compiled, Zk: np.ndarray, blocks, dt: float, p: np.ndarray, L) -> np.ndarray:
-    """The channels (n_channels × n) of the stored samples, chunk by chunk through the mapped observe."""
-    n = Zk.shape[0]
-    ny = observe.fn.size1_out(0)
-    Y = np.empty((n, ny))
-    dt_arr = np.array([dt])
-    for b, (m, T, D) in enumerate(blocks):
-        k = b * CHUNK
-        Z = np.zeros((CHUNK, Zk.shape[1]))
-        Z[:m] = Zk[k : k + m]
-        Z[m:] = Zk[k + m - 1]
-        if observe.cfn is not None:
-            out = np.empty((CHUNK, ny))
-            observe.cfn([Z, T, D, dt_arr, p, L], [out])
-        else:
-            out = np.asarray(observe.fn(Z.T, T[None, :], D.T, dt, p, L)).T
-        Y[k : k + m] = out[:m]
-    return Y.T.copy()
+def _observe_block(
+    observe: _Compiled, Zk, Y, k: int, m: int, T: np.ndarray, D: np.ndarray, dt_arr, p: np.ndarray, L
+) -> None:
+    """The channels of the stored samples k … k + m − 1 into `Y`, one call of the mapped observe (`CHUNK` wide)."""
+    Z = np.empty((CHUNK, Zk.shape[1]))
+    Z[:m] = Zk[k : k + m]
+    Z[m:] = Zk[k + m - 1]
+    if observe.cfn is not None:
+        out = np.empty((CHUNK, Y.shape[1]))
+        observe.cfn([Z, T, D, dt_arr, p, L], [out])
+    else:
+        out = np.asarray(observe.fn(Z.T, T[None, :], D.T, float(dt_arr[0]), p, L)).T
+    Y[k : k + m] = out[:m]
 
 
 def apex_height(structure: TurbineStructure) -> float:

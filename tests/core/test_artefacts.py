@@ -40,12 +40,17 @@ def test_the_estimate_is_the_size_over_this_machines_measured_rate(empty_cache, 
 
 
 def test_a_long_compile_updates_the_rate_and_a_short_one_does_not(empty_cache):
-    artefacts._record_rate(1_000, 0.5)  # the compiler's start, not its rate
+    artefacts._record_rate(1_000, 0.5, artefacts.CFLAGS)  # the compiler's start, not its rate
     assert artefacts.compile_rate() == artefacts.COMPILE_RATE_DEFAULT
-    artefacts._record_rate(1_000_000, 10.0)  # the first measurement replaces the default
+    artefacts._record_rate(1_000_000, 10.0, artefacts.CFLAGS)  # the first measurement replaces the default
     assert artefacts.compile_rate() == pytest.approx(1e5)
-    artefacts._record_rate(1_000_000, 5.0)  # later ones are averaged with it
+    artefacts._record_rate(1_000_000, 5.0, artefacts.CFLAGS)  # later ones are averaged with it
     assert artefacts.compile_rate() == pytest.approx(1.5e5)
+    # An -O1 compile is measured as the -O3 one it stands for, and estimated at its own cost.
+    artefacts._record_rate(1_000_000, 5.0 * artefacts._O1_COST, artefacts.CFLAGS_ONCE_PER_SAMPLE)
+    assert artefacts.compile_rate() == pytest.approx(1.75e5)
+    once = artefacts.compile_estimate(1_000_000, artefacts.CFLAGS_ONCE_PER_SAMPLE)
+    assert once == pytest.approx(artefacts._O1_COST * artefacts.compile_estimate(1_000_000))
 
 
 def test_a_damaged_rate_file_falls_back_to_the_default(empty_cache):
