@@ -117,7 +117,8 @@ class _Compiled:
 
     `build(xdot)` gives the Function with `xdot` standing for the model's ẋ (`chunk_function`): compiled, the
     structure's own library (`_structure_library`) as a `casadi.external`, linked; in the VM (or when that
-    library cannot be built) the SX Function itself.
+    library cannot be built) the SX Function itself, `fn`, built only when it is needed: each graph of
+    turbine13's loop takes some 2 s to build.
     """
 
     def __init__(
@@ -128,19 +129,28 @@ class _Compiled:
         what: str | None = None,
         flags: tuple[str, ...] = CFLAGS,
     ):
-        self.fn = build(None)
+        self._build = build
         self.cfn: CFunction | None = None
         self.library = None  # the compiled library's path (its name carries the hash of its source)
         if backend == "compiled":
             structure = _structure_library(c)
             if structure is None:
                 self.library, name = compile_library(self.fn, what, flags=flags), self.fn.name()
+                self.n_out = self.fn.size1_out(0)
             else:
                 sx = c.model.function("xdot_coeffs", c.variant)
                 linked = build(ca.external(sx.name(), str(structure)))
                 self.library, name = compile_library(linked, what, links=(structure,), flags=flags), linked.name()
+                self.n_out = linked.size1_out(0)
             self.cfn = load_library(self.library, name) if self.library is not None else None
+        else:
+            self.n_out = self.fn.size1_out(0)
         self.backend = "compiled" if self.cfn is not None else "vm"
+
+    @functools.cached_property
+    def fn(self) -> ca.Function:
+        """The Function in CasADi's VM (the backend "vm", or the fallback when no library could be built)."""
+        return self._build(None)
 
 
 #: structure_key → the Future of its `_Compiled`: a build under way (`prefetch`) is waited for, not repeated.
@@ -344,7 +354,7 @@ def run_lanes(
     # The outputs of the stored samples, block by block while the loop runs on (a second thread: ctypes releases
     # the GIL), on the wind data the loop sampled at their instants (the same values `c.wind.data` gives there).
     L = load_parameters(c.turbine, c.op.rotor_speed)
-    Y = [np.empty((keep.size, observe.fn.size1_out(0))) for _ in lanes]
+    Y = [np.empty((keep.size, observe.n_out)) for _ in lanes]
     blk_T, blk_D = np.empty(CHUNK), np.empty((CHUNK, c.wind.n_data))
     blk = {"start": 0, "fill": 0}
     observing: list[concurrent.futures.Future] = []
