@@ -28,6 +28,7 @@ are still found here for this release, with a `DeprecationWarning` (`__getattr__
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from dataclasses import dataclass
@@ -388,6 +389,9 @@ class BladeMode:
         return _interpolate(self.node_r, self.node_phi, self.node_slope, self.hub_radius, self.tip_radius, x3, 1)
 
 
+# Once per (blade, Ω, direction, mesh, ζ) in a process: a turbine run, its checks and the 2-DOF blade of the same
+# turbine ask for the same modes (each an eigenproblem of some 0.2 s); the modes are frozen and never modified.
+@functools.lru_cache(maxsize=64)
 def blade_mode(
     structure: BladeStructure,
     Omega: float,
