@@ -141,7 +141,8 @@ class Evaluator:
             return self._last[1]
         p = self._vector(self.design(z))
         P = np.concatenate([p, self.directions(z).T.ravel()])[:, None]
-        r = self.kernel.run(self.problem.load.f0, self.problem.t0, self.problem.dt, P)
+        pb = self.problem
+        r = self.kernel.run(pb.load.f0, pb.t0, pb.dt, P, x0=pb.initial_states(self.kernel.source.nx, 1))
         self.evaluations += 1
         self.history.append(z.copy())
         sigma0 = self.problem.sigma0
@@ -370,7 +371,8 @@ def _coarse_starts(problem: Problem, free, fixed, lo, hi, n_starts: int) -> list
     kern = kmod.compiled(problem.model, "")
     if kern is None:
         raise UserError("the optimiser needs the compiled kernel, and no C compiler works (set CC)")
-    scan = kern.run(problem.load.f0, problem.t0, problem.dt, parameter_matrix(problem, cases))
+    P = parameter_matrix(problem, cases)
+    scan = kern.run(problem.load.f0, problem.t0, problem.dt, P, x0=problem.initial_states(kern.source.nx, P.shape[1]))
     eta = ((problem.sigma0 - scan.sigma_q) / problem.sigma0).reshape(n, n)
     if not np.isfinite(eta).any():
         raise OptimizeError(
@@ -490,7 +492,9 @@ def optimize_problem(
         smooth = ev(z)
         d = ev.design(z)
         p = problem.vector(d["freq_ratio"], d["mu"], d["x0"], d["mass_ratio"])
-        exact = sign_kernel.run(problem.load.f0, problem.t0, problem.dt, p[:, None])
+        exact = sign_kernel.run(
+            problem.load.f0, problem.t0, problem.dt, p[:, None], x0=problem.initial_states(sign_kernel.source.nx, 1)
+        )
         evaluations += 1
         eta = float((problem.sigma0 - exact.sigma_q[0]) / problem.sigma0)  # eq. (25), exact sign(θ̇)
         if theta_max is not None and exact.max_abs_theta[0] > theta_max * (1 + 1e-3):

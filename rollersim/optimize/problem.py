@@ -93,6 +93,27 @@ class Problem:
         """Time step (s): the load's."""
         return self.load.dt
 
+    def initial(self, damper: bool = True) -> np.ndarray:
+        """The runs' initial state: [q, θ, q̇, θ̇] with the damper, [q, q̇] without (the model's state order).
+
+        Where the turbine's blade 1 is for a turbine load's reduced model
+        (`rollersim.turbine.reduced.ReducedInputs.initial_state`, as `rollersim simulate` starts), else at rest.
+        """
+        if self.reduced is not None:
+            return np.asarray(self.reduced.initial_state(damper), dtype=float)
+        return np.zeros(4 if damper else 2)
+
+    def initial_states(self, n_states: int, n_cases: int) -> np.ndarray:
+        """`initial` for `n_cases` runs of a kernel with `n_states` states (n_states × n_cases).
+
+        The sensitivity states of `rollersim.optimize.ipopt`'s kernel start at zero: the start does not depend
+        on the design.
+        """
+        X = np.zeros((n_states, n_cases))
+        x = self.initial(True)
+        X[: x.size] = x[:, None]
+        return X
+
     def blade(self, x0: float) -> params.BladeModal:
         """The preset's (or the reduced model's) blade with the damper at x0 (m), cached."""
         if x0 not in self._blades:
@@ -141,8 +162,7 @@ class Problem:
         # The blade alone (m0, k0, c0, Ω) does not depend on where the damper would sit.
         vals = params.parameter_values(self.blade(45.0), None, None)
         p = np.array([vals[n] for n in blade_model.param_names])
-        x0 = np.zeros(len(blade_model.state_names))
-        X, _ = run_rk4(blade_model, "", x0, self.load.f0, self.t0, self.dt, p)
+        X, _ = run_rk4(blade_model, "", self.initial(False), self.load.f0, self.t0, self.dt, p)
         sigma = float(X[0].std())
         if not sigma > 0 or not math.isfinite(sigma):
             raise InputError("the uncontrolled blade's σ_q on this load is 0: η of eq. (25) is undefined")

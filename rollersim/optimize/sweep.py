@@ -238,19 +238,25 @@ def kernel_identity(problem: Problem) -> dict:
     }
 
 
-def run_task(model_name: str, variant: str, F: np.ndarray, t0: float, dt: float, P: np.ndarray) -> dict:
-    """Run one task's cases (a Dask or thread-pool job); returns the `FIELDS` arrays and the kernel identity."""
+def run_task(
+    model_name: str, variant: str, F: np.ndarray, t0: float, dt: float, P: np.ndarray, x_init: np.ndarray | None = None
+) -> dict:
+    """Run one task's cases (a Dask or thread-pool job); returns the `FIELDS` arrays and the kernel identity.
+
+    `x_init`: the state every case starts from (`Problem.initial`); default at rest.
+    """
     model = load_model(model_name)
     kern = kmod.compiled(model, variant)
+    X0 = None if x_init is None else np.repeat(np.asarray(x_init, dtype=float)[:, None], P.shape[1], axis=1)
     if kern is not None:
-        r = kern.run(F, t0, dt, P)
+        r = kern.run(F, t0, dt, P, x0=X0)
         ident = {
             "backend": "compiled",
             "source_sha256": hashlib.sha256(kern.source.text.encode()).hexdigest(),
             "isa": list(kmod.isa_flags()),
         }
     else:
-        r = vm_run(model, variant, F, t0, dt, P)
+        r = vm_run(model, variant, F, t0, dt, P, x_init)
         ident = {"backend": "vm"}
     out = {k: np.asarray(getattr(r, k)) for k in FIELDS}
     out["kernel"] = ident
@@ -271,15 +277,18 @@ def trajectory_stats(q: np.ndarray, theta: np.ndarray) -> dict[str, float]:
     }
 
 
-def vm_run(model, variant: str, F: np.ndarray, t0: float, dt: float, P: np.ndarray) -> kmod.KernelRun:
+def vm_run(
+    model, variant: str, F: np.ndarray, t0: float, dt: float, P: np.ndarray, x_init: np.ndarray | None = None
+) -> kmod.KernelRun:
     """The kernel's results by CasADi's VM, one case at a time: the fallback when no C compiler works."""
     from rollersim.kernel.run import run_rk4  # noqa: PLC0415
 
     stats = {k: [] for k in ("sigma_q", "mean_q", "max_abs_theta", "rotations")}
     diverged = []
+    start = np.zeros(len(model.state_names)) if x_init is None else np.asarray(x_init, dtype=float)
     for j in range(P.shape[1]):
         try:
-            X, _ = run_rk4(model, variant, np.zeros(len(model.state_names)), F, t0, dt, P[:, j], backend="vm")
+            X, _ = run_rk4(model, variant, start, F, t0, dt, P[:, j], backend="vm")
         except FloatingPointError:
             diverged.append(True)
             for v in stats.values():
@@ -376,6 +385,7 @@ def identity(problem: Problem, grid: Grid) -> dict:
         "grid": grid.as_dict(),
         "blade": {"preset": problem.preset, "x0_origin": problem.x0_origin} | problem.describe_model(),
         "friction": {"law": problem.friction, "eps": problem.eps},
+        "initial_state": problem.initial(True).tolist(),
         "task_cases": TASK_CASES,
     }
 
@@ -512,7 +522,7 @@ def sweep(
         if report is not None:
             report(n_done, grid.n_cases)
         jobs = [(i, np.ascontiguousarray(P[:, tasks[i]])) for i in todo]
-        args = (problem.model.name, problem.variant, problem.t0, problem.dt)
+        args = (problem.model.name, problem.variant, problem.t0, problem.dt, problem.initial(True))
         runner = _dask_results if scheduler is not None else _local_results
         for i, res in runner(jobs, F, args, scheduler=scheduler, workers=workers):
             if res.pop("kernel") != ident["kernel"]:
@@ -534,9 +544,9 @@ def sweep(
 
 
 def _sweep_task(F: np.ndarray, args: tuple, P: np.ndarray) -> dict:
-    """`run_task` with the sweep's (model, variant, t0, dt) in `args`: the default job of the runners."""
-    name, variant, t0, dt = args
-    return run_task(name, variant, F, t0, dt, P)
+    """`run_task` with the sweep's (model, variant, t0, dt, initial state) in `args`: the runners' default job."""
+    name, variant, t0, dt, x_init = args
+    return run_task(name, variant, F, t0, dt, P, x_init)
 
 
 def _local_results(jobs, F, args, *, scheduler=None, workers=None, task=_sweep_task):

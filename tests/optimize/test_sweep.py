@@ -97,6 +97,36 @@ def test_eta_matches_simulate(problem, load, tmp_path):
     assert set(ds.data_vars) == {"eta", "sigma_q", "theta_max", "rotations", "diverged"}
 
 
+def test_a_reduced_models_sweep_starts_where_simulate_starts(load, tmp_path):
+    """A turbine load's reduced model starts from blade 1's state (`ReducedInputs.initial`): in a sweep, as in
+    `rollersim simulate`, so that a cell and the run of the same design agree."""
+    from dataclasses import replace  # noqa: PLC0415
+
+    from rollersim.turbine import reduced as rd  # noqa: PLC0415
+
+    edge = rd.CoupledEdge(
+        wind_speed=15.0, rotor_speed=1.26711, frequency=6.9018, damping_ratio=0.0100, n_azimuth=12,
+        m0=1419.67, c0=95.10, k0=69866.0,
+    )  # fmt: skip  (the 15-m/s linearisation's figures: no linearisation in this test)
+    inputs = rd._consistent(edge.m0, edge.c0, edge.k0, edge.rotor_speed, edge, load, "total")
+    inputs = replace(inputs, initial=(0.3, -0.5))  # a blade swinging at the record's start (m, m/s)
+    problem = Problem("nrel5mw", load, reduced=inputs)
+    grid = sw.Grid((0.02,), (45.0,), (0.95, 1.0), (0.0, 0.03))
+    ds = sw.sweep(problem, grid, tmp_path / "s", progress=False).dataset
+    blade = inputs.blade(45.0)
+    base = simulate(blade, None, load, initial=inputs.initial_state(False))
+    for fr in grid.freq_ratio:
+        for mu in grid.mu:
+            damper = params.RollerDamper.from_tuning(blade, 0.02, fr, mu)
+            run = simulate(blade, damper, load, initial=inputs.initial_state(True))
+            cell = ds.sel(mass_ratio=0.02, x0=45.0, freq_ratio=fr, mu=mu)
+            assert float(cell.eta) == pytest.approx(reduction_ratio(run, base), abs=1e-12)  # as test_eta_matches
+    # From rest the same design differs by far more than that: the start is not ignored.
+    rest = simulate(blade, params.RollerDamper.from_tuning(blade, 0.02, 1.0, 0.03), load)
+    assert abs(float(ds.sel(mass_ratio=0.02, x0=45.0, freq_ratio=1.0, mu=0.03).eta)
+               - reduction_ratio(rest, simulate(blade, None, load))) > 1e-4  # fmt: skip
+
+
 def test_result_independent_of_task_split_and_workers(problem, tmp_path, monkeypatch):
     grid = small_grid()
     a = sw.sweep(problem, grid, tmp_path / "a", workers=1, progress=False).dataset

@@ -350,7 +350,9 @@ def test_no_start_says_why(monkeypatch):
     problem = Problem("paper", synthetic_load(10.0, 0.01, omega0=blade.omega0, Omega=blade.Omega))
 
     class Diverging:  # a kernel whose every run diverged
-        def run(self, f0, t0, dt, P):
+        source = type("Source", (), {"nx": 4})()  # the blade-roller state
+
+        def run(self, f0, t0, dt, P, x0=None):
             n = P.shape[1]
             return type("Run", (), {"sigma_q": np.full(n, np.nan), "diverged": np.ones(n, dtype=bool)})()
 
