@@ -17,6 +17,7 @@ import hashlib
 import json
 import math
 import os
+import platform
 import shlex
 import shutil
 import subprocess
@@ -36,11 +37,34 @@ from rollersim.core.validation import InputError, UserError
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
+def cpu_flags() -> set[str]:
+    """x86 feature flags of this CPU (Linux's /proc/cpuinfo), empty elsewhere."""
+    try:
+        text = Path("/proc/cpuinfo").read_text(encoding="ascii", errors="replace")
+    except OSError:
+        return set()
+    for line in text.splitlines():
+        if line.startswith("flags"):
+            return set(line.split(":", 1)[1].split())
+    return set()
+
+
+def _native_isa() -> tuple[str, ...]:
+    """-mavx2 -mfma where this x86-64 CPU has both, else nothing (see `CFLAGS`)."""
+    x86 = platform.machine() in ("x86_64", "AMD64")
+    return ("-mavx2", "-mfma") if x86 and {"avx2", "fma"} <= cpu_flags() else ()
+
+
 #: -O3: the RK4 loop is the hot path; -ffp-contract=off keeps results bit-identical to the CasADi VM
 #: (fused multiply-adds would change the last bits). Hidden visibility lets GCC inline CasADi's helpers
 #: (casadi_sq, casadi_sign), which a default-visibility -fPIC library calls through the PLT: 15 % faster;
-#: GCC_HASCLASSVISIBILITY makes CasADi's entry points (CASADI_SYMBOL_EXPORT) stay visible.
-CFLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=hidden", "-DGCC_HASCLASSVISIBILITY")
+#: GCC_HASCLASSVISIBILITY makes CasADi's entry points (CASADI_SYMBOL_EXPORT) stay visible. AVX2 where the CPU
+#: has it: GCC packs the straight-line model code into vector instructions, turbine16's loop 15 % faster (58.6
+#: against 49.6 us a step, the same state bits after 6144 steps, measured); -ffp-contract=off keeps FMA out.
+#: The flags enter the cache key, so a cache shared between machines never hands AVX2 code to a CPU without it.
+CFLAGS = (
+    "-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=hidden", "-DGCC_HASCLASSVISIBILITY", *_native_isa()
+)  # fmt: skip
 #: For Functions evaluated once per stored sample, not per RK4 stage (a turbine run's outputs): -O1 compiles
 #: turbine13's outputs in 6.2 s of CPU instead of 11.2 s at -O3 and ran them as fast (0.45-0.65 s a 1024-sample
 #: chunk either way, measured); IEEE semantics hold at every level without -ffast-math, so the values are the same.

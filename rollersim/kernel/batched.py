@@ -39,7 +39,7 @@ import casadi as ca
 import numpy as np
 
 from rollersim.core import artefacts
-from rollersim.core.artefacts import Model
+from rollersim.core.artefacts import Model, cpu_flags
 from rollersim.kernel.emit import emit_function, vector_math
 from rollersim.kernel.rk4 import CHUNK, _rotate, rk4_step
 from rollersim.kernel.templates import render_template
@@ -59,18 +59,6 @@ KS_RHO = 200.0
 STAT_NAMES = ("mean_q", "m2_q", "max_abs_theta", "rotations", "wind")
 
 
-def _cpu_flags() -> set[str]:
-    """x86 feature flags of this CPU (Linux), empty elsewhere."""
-    try:
-        text = Path("/proc/cpuinfo").read_text(encoding="ascii", errors="replace")
-    except OSError:
-        return set()
-    for line in text.splitlines():
-        if line.startswith("flags"):
-            return set(line.split(":", 1)[1].split())
-    return set()
-
-
 @functools.cache
 def isa_flags() -> tuple[str, ...]:
     """AVX2 + FMA code generation when this CPU has both and glibc's libmvec is there; else none.
@@ -82,7 +70,7 @@ def isa_flags() -> tuple[str, ...]:
     """
     if platform.machine() not in ("x86_64", "AMD64") or ctypes.util.find_library("mvec") is None:
         return ()
-    return ("-mavx2", "-mfma") if {"avx2", "fma"} <= _cpu_flags() else ()
+    return ("-mavx2", "-mfma") if {"avx2", "fma"} <= cpu_flags() else ()
 
 
 def step_functions(model: Model, variant: str, n_sens: int = 0) -> tuple[ca.Function, ca.Function, ca.Function]:
