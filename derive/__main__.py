@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MODEL_MODULES = ("derive.blade_roller", "derive.turbine")
 
 #: The models those modules define, by artefact name (kept in step by a test).
-MODEL_NAMES = ("blade_roller", "blade", "blade_tmd", "turbine13", "turbine16")
+MODEL_NAMES = ("blade_roller", "blade", "blade_tmd", "turbine13", "turbine16", "turbine16_tmd")
 
 
 def check(generated_dir: Path, root: Path = ROOT) -> list[str]:

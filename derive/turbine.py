@@ -4,7 +4,10 @@ Two models come from this module:
 
 * ``turbine13``: flap and edge modes of three blades, a 5-DOF tower top, rotor azimuth and generator rotation;
 * ``turbine16``: the same with the roller of `derive.blade_roller` in each blade (the 2-DOF roller energies
-  on the moving hub and at the varying rotor speed).
+  on the moving hub and at the varying rotor speed);
+* ``turbine16_tmd``: turbine13 with a linear tuned mass damper in each blade (`tmd_energies`), the coupled
+  counterpart of `derive.blade_roller`'s ``blade_tmd``: a point mass on a spring and dashpot moving by z_j along
+  the edgewise axis of the pitched, untwisted blade frame at x0, where OpenFAST's ServoDyn mounts a blade StC.
 
 Only positions, energies and generalised forces are written here; `derive.lagrange` forms M q̈ = f. The
 kinematics follow ``shared/docs/turbine-13dof-notes.md`` §1–3 (called "notes" below), with these design
@@ -38,6 +41,9 @@ decisions ([REC] items of the notes):
   at x0 and the blade axis, as in eq. (11) (no foreshortening and no flap slope of the track), carried by
   Φ_e(x0) q_e along the edgewise axis and Φ_f(x0) q_f along the flapwise one: fixed in the blade, the track
   turns with pitch + tw0, tw0 = tw(x0).
+* The TMD's mount is carried the same way; its axis is the pitched blade frame's edgewise one (no twist),
+  turned toward the blade axis by the edgewise slope Φ_e'(x0) q_e as the roller's track. Its energies are
+  truncated at second order like the blade's (z is small): a linear damper on the exactly rotating rotor.
 """
 
 from __future__ import annotations
@@ -65,8 +71,11 @@ QE = sp.symbols("qe1 qe2 qe3", real=True)
 QT = sp.symbols("q7 q8 q9 q10 q11", real=True)
 q12, q13 = sp.symbols("q12 q13", real=True)
 THETA = sp.symbols("theta1 theta2 theta3", real=True)
+# The linear TMDs' displacements (turbine16_tmd): ServoDyn's blade StC Y DOF, one per blade.
+ZT = sp.symbols("z1 z2 z3", real=True)
 Q13 = (*QF, *QE, *QT, q12, q13)
 Q16 = (*Q13, *THETA)
+Q16T = (*Q13, *ZT)
 # Blade pitch angles, rates and accelerations: prescribed coordinates (inputs), positive to feather as
 # OpenFAST's BlPitch (ElastoDyn: the pitched frame j turns from the coned frame i about −i3, module docstring).
 PITCH = sp.symbols("pitch1:4", real=True)
@@ -78,12 +87,13 @@ def _rate(s: sp.Symbol) -> sp.Symbol:
     return sp.Symbol(f"{s.name}_dot", real=True)
 
 
-RATE = {s: _rate(s) for s in Q16}
+RATE = {s: _rate(s) for s in (*Q16, *ZT)}
 q7, q8, q9, q10, q11 = QT
 
 #: Position of each coordinate in q, by name.
 INDEX13 = {s.name: i for i, s in enumerate(Q13)}
 INDEX16 = {s.name: i for i, s in enumerate(Q16)}
+INDEX16T = {s.name: i for i, s in enumerate(Q16T)}
 
 # ---------------------------------------------------------------- parameters
 _P = {}
@@ -166,6 +176,11 @@ x0 = _par("x0", "m", "damper distance from the rotor apex along the blade axis")
 tw0 = _par("tw0", "rad", "structural twist at the damper, tw(x0): the track turns with pitch + tw0")
 mu = _par("mu", "-", "rolling-friction coefficient")
 eps = _par("eps", "rad/s", "smoothing rate of tanh(theta_dot/eps); used by *_smooth functions only")
+# The linear TMD (turbine16_tmd), with the names of derive.blade_roller's blade_tmd: mass m, spring kt, dashpot ct.
+kt = _par("kt", "N/m", "spring stiffness of each blade's TMD (before the centrifugal softening m Omega^2)")
+ct = _par("ct", "N s/m", "dashpot coefficient of each blade's TMD")
+#: The TMD's mass is the roller's physical-mass symbol ``m``; described as the TMD's in turbine16_tmd.
+TMD_MASS = Quantity(m, "kg", "mass of each blade's TMD")
 
 TWISTED = (Sf_c, Sf_s, Se_c, Se_s, Sf1_c, Sf1_s, Se1_c, Se1_s, Cff2, Sff2, Cee2, See2, Cfe2, Sfe2)
 PARAMS13 = (
@@ -176,6 +191,8 @@ PARAMS13 = (
 )
 ROLLER_PARAMS = (me, m, Re, a, b, af, x0, tw0, mu, eps)
 PARAMS16 = (*PARAMS13, *ROLLER_PARAMS)
+TMD_PARAMS = (m, kt, ct, a, b, af, x0, tw0)
+PARAMS16T = (*PARAMS13, *TMD_PARAMS)
 
 
 # ---------------------------------------------------------------- span integrals
@@ -331,9 +348,14 @@ class _Series:
     arithmetic is ~10× faster than `sympy.expand` on these sums (energies of both models in ~3 s).
     """
 
+    #: Placeholder pairs (sin, cos) reduced by `on_circle`; further generators of a subclass's ring.
+    circles = _CIRCLES
+    extra_symbols: tuple[sp.Symbol, ...] = ()
+
     def __init__(self):
         symbols = [_EPS, *Q16, *(RATE[s] for s in Q16), *PITCH_RATE, *_SPAN, *PARAMS16, *_KP.values()]
-        symbols += [s for pair in _CIRCLES for s in pair]
+        symbols += [s for pair in self.circles for s in pair]
+        symbols += self.extra_symbols
         unique = list(dict.fromkeys(symbols))
         self.ring, *gens = sp.ring(unique, sp.QQ)
         self.gen = dict(zip(unique, gens, strict=True))
@@ -369,7 +391,7 @@ class _Series:
 
     def on_circle(self, e):
         """Reduce modulo s² + c² = 1 for every placeholder pair (canonical: s of degree ≤ 1)."""
-        for s, c in _CIRCLES:
+        for s, c in self.circles:
             i, cg = self.pos[s], self.gen[c]
             out = self.zero
             for mono, coef in e.items():
@@ -615,15 +637,95 @@ def energies(with_roller: bool) -> tuple[sp.Expr, sp.Expr]:
     return T_expr, U_expr
 
 
-def generalised_forces(with_roller: bool, smooth: bool) -> tuple[tuple[sp.Expr, ...], tuple[sp.Symbol, ...]]:
+# Placeholders of cos, sin of the twist at the TMD, tw0: its axis is the pitched blade frame's, untwisted.
+_STW, _CTW = sp.symbols("_s_tw0 _c_tw0", real=True)
+
+
+class _TmdSeries(_Series):
+    """`_Series` with the TMDs' coordinates, rates and parameters and the placeholders of cos tw0, sin tw0."""
+
+    circles = (*_CIRCLES, (_STW, _CTW))
+    extra_symbols = (*ZT, *(RATE[s] for s in ZT), kt, ct)
+
+    def to_expr(self, e) -> sp.Expr:
+        """`_Series.to_expr` with cos tw0, sin tw0 put back."""
+        return super().to_expr(e).xreplace({_STW: sp.sin(tw0), _CTW: sp.cos(tw0)})
+
+
+def _tmd_point(A, j: int):
+    """Position and rate of blade j's TMD mass in coned blade axes (second order in the small DOFs).
+
+    The mount is the blade point at x0, carried by the deflection Φ_f(x0) q_f, Φ_e(x0) q_e along the section's
+    principal axes at x0 (turned by pitch + tw0, as the roller's track). The mass moves by z along the edgewise
+    axis of the pitched, untwisted blade frame: the frame in which OpenFAST's ServoDyn mounts a blade StC and
+    moves it with the blade's deflection (OpenFAST docs, ServoDyn "Structural Control", blade StC; its Y DOF,
+    `rollersim.export.stc`). In the section's axes at x0 that axis is (sin tw0, −cos tw0, 0) (`_turn` by
+    −tw0), and the blade's edgewise slope φ = Φ_e'(x0) q_e turns it toward the blade axis as it turns the roller's
+    track (eq. 11; derive.blade_roller.tmd_position): −e2 → cos φ (−e2) − sin φ e3. Nothing of the rotating
+    frame is added by hand: ½ m |v|² with v = `_Kinematics.rotor_velocity` holds the centrifugal softening
+    −½ m Ω² z², the Coriolis coupling with the rotor and the blades, and the centrifugal pull along the
+    turned axis.
+    """
+    G = A.sym
+    qf, qe, z = (A.small(s[j]) for s in (QF, QE, ZT))
+    qf_d, qe_d, z_d = (A.small(RATE[s[j]]) for s in (QF, QE, ZT))
+    st, c_tw = G(_STW), G(_CTW)
+    phi, phi_d = G(b) * qe, G(b) * qe_d
+    c_phi, s_phi = A.cos_sin_small(phi)
+    local = [G(af) * qf + st * z, -(G(a) * qe + c_tw * c_phi * z), G(x0) - c_tw * s_phi * z]
+    # d/dt of the second-order series: d(cos φ) = −φ φ̇ = −s_phi φ̇, d(sin φ) = φ̇ (1 − φ²/2) ≈ c_phi φ̇.
+    local_dot = [
+        G(af) * qf_d + st * z_d,
+        -(G(a) * qe_d + c_tw * (c_phi * z_d - s_phi * phi_d * z)),
+        -c_tw * (s_phi * z_d + c_phi * phi_d * z),
+    ]
+    local, local_dot = ([A.trunc(x) for x in v] for v in (local, local_dot))
+    # The section's axes at x0 turn with pitch + tw0 (placeholders of its cos, sin, as for the roller's track).
+    return _turned_point(G(_CPI[j]), G(_SPI[j]), A.small(PITCH_RATE[j]), local, local_dot, A.zero)
+
+
+@cache
+def tmd_energies() -> tuple[sp.Expr, sp.Expr]:
+    """T, U of ``turbine16_tmd`` (J): turbine13's and a linear TMD's in each blade (`_tmd_point`).
+
+    T adds ½ m |v|² of each mass (a point mass, no rotary inertia), U its weight m g h and the spring ½ kt z².
+    As for the rollers (`energies`), the masses' terms of second order in the tower-top DOFs are dropped (their
+    share of the tower-top mass and gyroscopic matrices, m/(rotor–nacelle mass) ≲ 1e-4); the first-order ones
+    carry the hub motion into the TMD and its reaction onto the tower.
+    """
+    T13, U13 = energies(False)
+    A = _TmdSeries()
+    G = A.sym
+    kin = _Kinematics(A)
+    T, U = A.zero, A.zero
+    for j in range(N_BLADES):
+        R_CN = kin.azimuth_frame(G(_CP[j]), G(_SP[j]))
+        p, p_dot = _tmd_point(A, j)
+        v = kin.rotor_velocity(R_CN, p, p_dot)
+        T += G(m) * A.first_order_in_tower(_dot(A, v, v)) * A.half
+        U += G(m) * G(g) * kin.height(_add(kin.rho_H, _mv(R_CN, p)))
+        U += G(kt) * A.small(ZT[j]) ** 2 * A.half
+    T_tmd, U_tmd = (A.to_expr(A.on_circle(A.trunc(e))) for e in (T, U))
+    return T13 + T_tmd, U13 + U_tmd
+
+
+def _coordinates(with_roller: bool, tmd: bool = False) -> tuple[sp.Symbol, ...]:
+    """The coordinates of turbine13, turbine16 (`with_roller`) or turbine16_tmd (`tmd`)."""
+    return Q16T if tmd else Q16 if with_roller else Q13
+
+
+def generalised_forces(
+    with_roller: bool, smooth: bool, tmd: bool = False
+) -> tuple[tuple[sp.Expr, ...], tuple[sp.Symbol, ...]]:
     """Non-conservative generalised forces and the input symbols (notes §3, §4.2; eqs. 17–20 for the rollers).
 
     Q = u_Q (external, e.g. aerodynamic, one per DOF) − structural damping; the generator torque Tg (HSS)
     does work −Tg δφ_gen = −Tg (N δq12 + δq13); the drivetrain damper acts on the twist rate −q̇13/N; the
     roller friction is eq. (18) with the
-    normal force of eq. (17) at the rotor's absolute spin rate.
+    normal force of eq. (17) at the rotor's absolute spin rate. A TMD's dashpot ct acts between the mass and the
+    blade along z: virtual work −ct ż δz (as derive.blade_roller's blade_tmd).
     """
-    coords = Q16 if with_roller else Q13
+    coords = _coordinates(with_roller, tmd)
     u_Q = {s: sp.Symbol(f"Q_{s.name}", real=True) for s in coords}
     Tg = sp.Symbol("Tg", real=True)
     d = {s: RATE[s] for s in coords}
@@ -646,27 +748,35 @@ def generalised_forces(with_roller: bool, smooth: bool) -> tuple[tuple[sp.Expr, 
             normal = m * Re * rate**2 + m * x0 * spin**2 * sp.cos(b * QE[j] + THETA[j])  # eq. (17)
             sign = sp.tanh(rate / eps) if smooth else sp.sign(rate)
             Q[THETA[j]] -= mu * Re * normal * sign  # eqs. (18), (20)
+    if tmd:
+        for j in range(N_BLADES):
+            Q[ZT[j]] -= ct * d[ZT[j]]
     return tuple(Q[s] for s in coords), (*u_Q.values(), Tg, *PITCH, *PITCH_RATE, *PITCH_ACC)
 
 
-def turbine_system(with_roller: bool, smooth: bool = False) -> LagrangianSystem:
-    """The Lagrangian system of ``turbine16`` (with_roller) or ``turbine13``."""
-    T, U = energies(with_roller)
-    Q, inputs = generalised_forces(with_roller, smooth)
-    coords = Q16 if with_roller else Q13
+def turbine_system(with_roller: bool, smooth: bool = False, tmd: bool = False) -> LagrangianSystem:
+    """The Lagrangian system of ``turbine16`` (with_roller), ``turbine16_tmd`` (tmd) or ``turbine13``."""
+    T, U = tmd_energies() if tmd else energies(with_roller)
+    Q, inputs = generalised_forces(with_roller, smooth, tmd)
+    coords = _coordinates(with_roller, tmd)
+    small = (*QF, *QE, *QT, *(ZT if tmd else ()))
     return LagrangianSystem(
-        name="turbine16" if with_roller else "turbine13",
+        name=_model_name(with_roller, tmd),
         t=t,
         q=coords,
         qd=tuple(RATE[s] for s in coords),
         T=T,
         U=U,
         Q=Q,
-        params=PARAMS16 if with_roller else PARAMS13,
+        params=PARAMS16T if tmd else PARAMS16 if with_roller else PARAMS13,
         inputs=inputs,
         prescribed=tuple(zip(PITCH, PITCH_RATE, PITCH_ACC, strict=True)),
-        small=(*QF, *QE, *QT, *(RATE[s] for s in (*QF, *QE, *QT)), *PITCH_RATE, *PITCH_ACC),
+        small=(*small, *(RATE[s] for s in small), *PITCH_RATE, *PITCH_ACC),
     )
+
+
+def _model_name(with_roller: bool, tmd: bool = False) -> str:
+    return "turbine16_tmd" if tmd else "turbine16" if with_roller else "turbine13"
 
 
 # ---------------------------------------------------------------- station kinematics (exact)
@@ -762,9 +872,9 @@ def _station_basis(coords: tuple[sp.Symbol, ...]) -> tuple[sp.Matrix, ...]:
     return out[0], out[2], out[1], out[3]
 
 
-def station_functions(with_roller: bool) -> tuple[ExtraFunction, ...]:
+def station_functions(with_roller: bool, tmd: bool = False) -> tuple[ExtraFunction, ...]:
     """``{model}_station``, ``{model}_basis``, ``{model}_point`` and ``{model}_rotor`` (the README's interface)."""
-    coords = Q16 if with_roller else Q13
+    coords = _coordinates(with_roller, tmd)
     pos, vel, J, e_n, e_t = _station_geometry(coords)
     station = ExtraFunction(
         what="station",
@@ -815,12 +925,17 @@ def station_functions(with_roller: bool) -> tuple[ExtraFunction, ...]:
 
 
 # ---------------------------------------------------------------- model specs
-def _quantities(with_roller: bool) -> tuple[tuple[Quantity, ...], tuple[Quantity, ...]]:
+def _quantities(with_roller: bool, tmd: bool = False) -> tuple[tuple[Quantity, ...], tuple[Quantity, ...]]:
     desc = {}
     for j in range(N_BLADES):
         desc[QF[j]] = ("m", f"flap tip displacement of blade {j + 1}, along e_n (downwind)")
         desc[QE[j]] = ("m", f"edge tip displacement of blade {j + 1}, along e_t (direction of rotation)")
         desc[THETA[j]] = ("rad", f"roller angle in blade {j + 1}, as theta of blade_roller")
+        desc[ZT[j]] = (
+            "m",
+            f"TMD displacement in blade {j + 1} from its mount at x0 along the pitched, untwisted blade frame's "
+            "edgewise axis (ServoDyn's blade StC Y), positive as qe",
+        )
     desc |= {
         q7: ("m", "tower-top fore-aft translation along X1 (downwind)"),
         q8: ("m", "tower-top side-side translation along X2"),
@@ -830,11 +945,11 @@ def _quantities(with_roller: bool) -> tuple[tuple[Quantity, ...], tuple[Quantity
         q12: ("rad", "rotor azimuth of blade 1 relative to the nacelle, 0 = blade up (LSS)"),
         q13: ("rad", "generator (HSS) rotation relative to the nacelle minus N_gear q12 (= -N_gear x twist)"),
     }
-    coords = Q16 if with_roller else Q13
+    coords = _coordinates(with_roller, tmd)
     states = tuple(Quantity(s, *desc[s]) for s in coords)
     states += tuple(Quantity(RATE[s], f"{desc[s][0]}/s", f"rate of {s.name}") for s in coords)
-    _, inputs = generalised_forces(with_roller, smooth=False)
-    units = {s.name: "m" for s in (*QF, *QE, q7, q8)}
+    _, inputs = generalised_forces(with_roller, smooth=False, tmd=tmd)
+    units = {s.name: "m" for s in (*QF, *QE, *ZT, q7, q8)}
     n = len(coords)
     inq = tuple(
         Quantity(u, "N" if units.get(s.name) else "N m", f"external generalised force on {s.name} (aerodynamics)")
@@ -881,4 +996,20 @@ def models() -> list[ModelSpec]:
                 extra=station_functions(with_roller),
             )
         )
+    states, inputs = _quantities(False, tmd=True)
+    specs.append(
+        ModelSpec(
+            name="turbine16_tmd",
+            description="NREL 5 MW turbine with a linear tuned mass damper in each blade, 16-DOF "
+            "(turbine13 + ServoDyn-style blade StC Y DOFs)",
+            source=SOURCE,
+            variants={"": turbine_system(False, tmd=True)},
+            states=states,
+            inputs=inputs,
+            time=Quantity(t, "s", "time (the turbine's equations are autonomous; t is unused)"),
+            params=tuple(TMD_MASS if s is m else _P[s.name] for s in PARAMS16T),
+            options={"order": ORDER, "lagrange": "polynomial", "solve": "ldl", "evaluation": "horner"},
+            extra=station_functions(False, tmd=True),
+        )
+    )
     return specs
