@@ -90,7 +90,7 @@ def test_copy_cli_is_current(tmp_repo):
 
 MODEL_SOURCES = {
     "derive/blade_roller.py": ("blade_roller", "blade", "blade_tmd"),
-    "derive/turbine.py": ("turbine13", "turbine16"),
+    "derive/turbine.py": ("turbine13", "turbine16", "turbine16_tmd"),
 }
 
 
