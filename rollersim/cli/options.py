@@ -408,7 +408,16 @@ OPTIONS: dict[str, Option] = {
     ),
     # turbine.
     "deck": Option("--deck", "OpenFAST .fst deck", type=Path, default_text="the shipped NREL 5 MW"),
-    "damper": Option("--damper", "a roller damper in each blade (turbine16)", action="store_true"),
+    "damper": Option("--damper", "a damper in each blade, of --family (turbine16, turbine16_tmd)", action="store_true"),
+    "damper_family": Option(
+        "--family",
+        "the damper of --damper: roller (turbine16) or tmd, a linear tuned mass damper (turbine16_tmd), tuned by "
+        "Den Hartog, or by --freq-ratio (omega_t over the same reference as a roller's omega_d) and --damping-ratio",
+        default="roller",
+        choices=("roller", "tmd"),
+        variant_of="family",
+        why="a single turbine run takes a damper kind; a design's family is the roller's body or the TMD",
+    ),
     "induction": Option(
         "--induction",
         "BEM induction from the inflow with the blade's motion (AeroDyn's BEMT) or from the wind and the rigid "

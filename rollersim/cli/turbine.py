@@ -91,7 +91,9 @@ def _check_numbers(args: argparse.Namespace) -> None:
         check_range("--dt-out", args.dt_out, dt, hi_open=True, unit="s")
         if abs(round(args.dt_out / dt) * dt - args.dt_out) > 1e-9 * args.dt_out:
             raise InputError(f"--dt-out = {args.dt_out:g} s must be a whole multiple of --dt = {dt:g} s")
-    if args.damper:
+    if args.family == "tmd" or args.damping_ratio is not None:
+        _check_tmd(args)
+    elif args.damper:
         check_design(args)
     if args.tau1 is not None:
         if args.dbemt != "constant":
@@ -160,8 +162,37 @@ def _wind(args: argparse.Namespace, deck, structure, aero):
     )
 
 
+def _check_tmd(args: argparse.Namespace) -> None:
+    """The TMD's options (--family tmd), named as typed: the roller's friction has no meaning for it."""
+    from rollersim.cli.simulate import check_x0  # noqa: PLC0415
+    from rollersim.core.validation import InputError, check_range  # noqa: PLC0415
+
+    if not args.damper:
+        raise InputError(f"{'--family tmd' if args.family == 'tmd' else '--damping-ratio'} applies only with --damper")
+    if args.family != "tmd":
+        raise InputError("--damping-ratio is a linear TMD's: it applies only to --family tmd")
+    if args.friction != "sign":
+        raise InputError("--friction is the roller's friction law: a linear TMD (--family tmd) has a dashpot instead")
+    check_range("--mass-ratio", args.mass_ratio, 0, 1, lo_open=True)
+    if args.damping_ratio is not None:
+        check_range("--freq-ratio", args.freq_ratio, 0, lo_open=True, hi_open=True)
+        check_range("--damping-ratio", args.damping_ratio, 0, 1)
+    check_x0(args.x0, args.x0_origin)
+
+
+def _tmd(args: argparse.Namespace, blade):
+    """The linear TMD of --family tmd on `blade`: Den Hartog's, or --freq-ratio and --damping-ratio's."""
+    from rollersim.blade import params  # noqa: PLC0415
+
+    if args.damping_ratio is None:
+        return params.LinearTMD.from_den_hartog(blade, args.mass_ratio)
+    return params.LinearTMD.from_tuning(blade, args.mass_ratio, args.freq_ratio, args.damping_ratio)
+
+
 def _damper(args: argparse.Namespace):
-    """The rollers of --damper and the blade they are tuned to (None, None without --damper).
+    """The dampers of --damper (rollers, or TMDs with --family tmd) and the blade they are tuned to.
+
+    (None, None without --damper.)
 
     --freq-ratio is taken against the coupled edgewise frequency in the rotating frame at the run's mean wind
     speed (`rollersim.turbine.reduced.consistent_blade`: the mode the roller sees); with --deck, whose
@@ -174,17 +205,21 @@ def _damper(args: argparse.Namespace):
     if args.deck is None:
         from rollersim.turbine.reduced import check_design, consistent_blade  # noqa: PLC0415
 
+        tmd = args.family == "tmd"
         if args.wind in (None, "steady", "turbulent"):
             V0 = V0_DEFAULT if args.V0 is None else args.V0
         else:
             from rollersim.wind.turbsim import read_bts  # noqa: PLC0415
 
             V0 = read_bts(args.wind).u_hub
-        # Refused before the linearisation when no coupled mode could make it buildable.
-        check_design(V0, args.mass_ratio, args.freq_ratio, args.mu, x0=args.x0, x0_origin=args.x0_origin)
+        # Refused before the linearisation when no coupled mode could make it buildable (a TMD has no track).
+        if not tmd:
+            check_design(V0, args.mass_ratio, args.freq_ratio, args.mu, x0=args.x0, x0_origin=args.x0_origin)
         blade = consistent_blade(V0, x0=args.x0, x0_origin=args.x0_origin)
     else:
         blade = params.preset("nrel5mw", x0=args.x0, x0_origin=args.x0_origin)
+    if args.family == "tmd":
+        return _tmd(args, blade), blade
     damper = params.RollerDamper.from_tuning(blade, args.mass_ratio, args.freq_ratio, args.mu)
     plausibility.check_design(blade, damper)  # as `simulate` does: refused, or one warning line per field
     return damper, blade
@@ -227,7 +262,10 @@ def _turbine(args: argparse.Namespace) -> int:
         )
         ds = result.to_xarray()
         ds.attrs[COMMAND_ATTR] = "turbine"
-        if damper is not None:
+        if damper is not None and args.family == "tmd":
+            ds.attrs |= {f"tmd_{k}": v for k, v in damper.notes.items() if isinstance(v, (int, float, str))}
+            ds.attrs["freq_ratio_reference"] = tuned_to.tuning_reference
+        elif damper is not None:
             ds.attrs |= {"freq_ratio": args.freq_ratio, "freq_ratio_reference": tuned_to.tuning_reference}
         duration = float(result.t[-1] - result.t[0])
         # A record of one sample (--dt-out beyond --t) has no cycles to count.
@@ -245,7 +283,12 @@ def _turbine(args: argparse.Namespace) -> int:
         f"{a['model']}: {a['wind']}, region {a['region']}, trim {a['trim_rotor_speed_rpm']:.3f} rpm, "
         f"pitch {a['trim_pitch_deg']:.3f} deg  [{a['backend']}]"
     )
-    if damper is not None:
+    if damper is not None and args.family == "tmd":
+        print(
+            f"  TMDs ({damper.notes['tuning']}): m = {damper.m:.4g} kg, k = {damper.k:.6g} N/m, c = {damper.c:.5g} "
+            f"N s/m, omega_t = {damper.notes['freq_ratio']:.4g} x {tuned_to.tuning_reference}"
+        )
+    elif damper is not None:
         print(
             f"  rollers: m = {damper.m:.4g} kg, Re = {damper.Re:.4f} m, omega_d = {args.freq_ratio:g} x "
             f"{tuned_to.tuning_reference} (freq_ratio refers to it)"
@@ -317,7 +360,8 @@ def register(subparsers) -> None:
     """Add ``turbine`` to the `rollersim` command's subparsers."""
     s = subparsers.add_parser("turbine", help="coupled turbine run (structure, BEM, control) to a NetCDF time series")
     options.add(s, "wind", "V0", "turbulence", "turb_class", "ti", "seed", "shear", "tmax", "t_settle", "dt", "dt_out")
-    options.add(s, "deck", "damper", "mass_ratio", "freq_ratio", "mu", "x0", "x0_origin", "friction", "backend")
+    options.add(s, "deck", "damper", "damper_family", "mass_ratio", "freq_ratio", "mu", "x0", "x0_origin", "friction")
+    options.add(s, "damping_ratio", "backend")
     aero = s.add_argument_group("aerodynamics (defaults: the NREL 5 MW AeroDyn 15 deck)")
     options.add(aero, "induction", "dbemt", "tau1", "dynamic_stall", "tower_influence")
     options.add(s, "out_run", out_run="run.nc")

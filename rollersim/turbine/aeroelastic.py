@@ -62,6 +62,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from rollersim.blade.params import LinearTMD
 from rollersim.core.validation import InputError, check_range
 from rollersim.kernel.rk4 import DivergedError
 from rollersim.turbine.bem import BEM
@@ -103,8 +104,11 @@ GROUPS = {
     "edge whirl": ("qe_c", "qe_s"),
     "roller collective": ("theta_0",),
     "roller whirl": ("theta_c", "theta_s"),
+    "tmd collective": ("z_0",),
+    "tmd whirl": ("z_c", "z_s"),
 }
 _WHIRL_PAIRS = {"flap whirl": ("qf_c", "qf_s"), "edge whirl": ("qe_c", "qe_s"), "roller whirl": ("theta_c", "theta_s")}
+_WHIRL_PAIRS["tmd whirl"] = ("z_c", "z_s")
 
 
 # ------------------------------------------------------------------------------------------------ results
@@ -266,7 +270,7 @@ def state_layout(c: Coupled) -> tuple[list[str], list[tuple[int, int, int]], lis
     names[: c.nx] = c.model.state_names
     triples, pairs = [], []
     coords = list(c.model.state_names[: c.nq])
-    for stem in ("qf", "qe", "theta"):
+    for stem in ("qf", "qe", "theta", "z"):
         if f"{stem}1" in coords:
             q = tuple(coords.index(f"{stem}{j}") for j in (1, 2, 3))
             triples += [q, tuple(c.nq + i for i in q)]
@@ -441,7 +445,7 @@ def _scales(c: Coupled, names: list[str]) -> np.ndarray:
     tower = float(c.p[c.pidx("h_top")])
     out = np.ones(len(names))
     for i, n in enumerate(names):
-        if n.startswith(("qf", "qe")):
+        if n.startswith(("qf", "qe", "z_")):  # z_: the TMDs' travel (m), a blade translation
             out[i] = 1 / blade
         elif n.startswith("theta"):  # the roller's travel along its track, Re θ (m), as a blade translation
             out[i] = float(c.p[c.pidx("Re")]) / blade
@@ -481,8 +485,8 @@ def _modes(Phi: np.ndarray, dt: float, names: list[str], c: Coupled, omega: floa
         # mode only when it holds most of it (the speed loop); otherwise the elastic groups do. The rollers never
         # name a mode unless they hold more than `_ROLLER_ONLY` of it (the blade barely moves): a tuned roller
         # splits the blade mode it is tuned to into a pair, both named after that mode.
-        elastic = {g: s for g, s in share.items() if g != "rotor azimuth" and not g.startswith("roller")}
-        rollers = {g: s for g, s in share.items() if g.startswith("roller")}
+        elastic = {g: s for g, s in share.items() if g != "rotor azimuth" and not g.startswith(("roller", "tmd"))}
+        rollers = {g: s for g, s in share.items() if g.startswith(("roller", "tmd"))}  # the TMDs alike
         label = "rotor azimuth" if share["rotor azimuth"] >= 0.5 else max(elastic, key=elastic.get)
         if sum(rollers.values()) > _ROLLER_ONLY:
             label = max(rollers, key=rollers.get)
@@ -598,8 +602,8 @@ def linearize(
     ----------
     V0 : float
         Wind speed (m/s), cut-in to cut-out.
-    damper : rollersim.RollerDamper, optional
-        A roller in each blade at `x0` (m from the rotor apex): turbine16.
+    damper : rollersim.RollerDamper or rollersim.LinearTMD, optional
+        A roller in each blade at `x0` (m from the rotor apex): turbine16; a linear TMD: turbine16_tmd.
     parked : bool
         Blades at 90° pitch, generator torque zero, rotor idling; linearised at its static state.
     n_azimuth : int
@@ -626,6 +630,8 @@ def linearize(
     _check(V0, n_azimuth, dt, t_settle, friction_rate, backend)
     if friction_rate is not None and damper is None:
         raise InputError("friction_rate is the rollers' friction: it needs a damper")
+    if friction_rate is not None and isinstance(damper, LinearTMD):
+        raise InputError("friction_rate is the rollers' friction: a LinearTMD has none (its dashpot is linear)")
     opts = {"damper": damper, "x0": x0}
     if friction_rate is not None:
         opts |= {"friction": "smooth", "eps": math.pi * friction_rate / 4}  # ε = π Θ̇_a/4 (module docstring)

@@ -45,8 +45,14 @@ OpenFAST definitions followed (ElastoDyn, ServoDyn, AeroDyn output lists; OpenFA
   (ElastoDyn TipDxb, TipDyb; flapwise and edgewise in the pitched blade frame). OoPDefl, IPDefl are the same
   displacement along xc, yc.
 
+* ``BStC1_B1_YQ`` … ``BStC1_B3_YQ`` [m], ``BStC1_B1_YQD`` … [m/s]: with a linear TMD in each blade
+  (turbine16_tmd), the displacement and rate of blade j's TMD along the pitched blade frame's yb, the Y DOF of
+  ServoDyn's blade structural control (StC) number 1 on blade j (ServoDyn outputs BStC<n>_B<j>_YQ, YQD). The
+  model's z_j is along −yb (the direction of rotation at zero pitch, as q_e), so YQ = −z_j.
+
 The project's own channels: every state of the model by its manifest name (``qf1`` … ``q13_dot``, with
-dampers ``theta1..3``), and the edgewise modal loads ``f0_1..3`` (N) defined in `F0_DEFINITION`, ``f0``
+rollers ``theta1..3``, with TMDs ``z1..3``), and the edgewise modal loads ``f0_1..3`` (N) defined in
+`F0_DEFINITION`, ``f0``
 (= ``f0_1``, the name `rollersim simulate --load` reads), and their aerodynamic part ``f0aero_1..3`` (N); the
 consistent reduced model's excitation built from them is defined in `EXCITATION_DEFINITION`.
 """
@@ -197,6 +203,16 @@ def f0_channels(n_blades: int = 3) -> list[Channel]:
         for j in range(n_blades)
     ]
     return out
+
+
+def stc_channels(n_blades: int = 3) -> list[Channel]:
+    """The blade TMDs' channels of turbine16_tmd runs, ServoDyn's names (module docstring): YQ, then YQD."""
+    what = {"YQ": ("m", "displacement"), "YQD": ("m/s", "velocity")}
+    return [
+        Channel(name := f"BStC1_B{j + 1}_{kind}", unit, f"TMD {label} in blade {j + 1} along yb (ServoDyn {name})")
+        for kind, (unit, label) in what.items()
+        for j in range(n_blades)
+    ]
 
 
 def channel_values(q: dict) -> list:

@@ -6,7 +6,8 @@ aerodynamic blade, the controller and an optional roller damper:
 * the steady operating point of the rigid rotor in the wind's initial speed (`operating_point`):
   region 2 from the torque law's balance with the steady BEM torque at zero pitch, region 3 at the
   reference speed with constant power and the BEM trim pitch; the blade modes are computed at that speed;
-* the generated model, ``turbine13`` or, with a roller in each blade, ``turbine16``;
+* the generated model, ``turbine13``, with a roller in each blade ``turbine16``, with a linear tuned mass damper
+  (`rollersim.blade.params.LinearTMD`) in each blade ``turbine16_tmd`` (`model_for`);
 * the run vector p: the model's parameters, the station values s̃ (`N_BASIS` per BEM station) and the
   operating rotor speed Ω last. Everything that varies between operating points is in p, so that one compiled
   loop (`rollersim.turbine.step`) serves them all.
@@ -24,12 +25,19 @@ from dataclasses import dataclass, field, replace
 import casadi as ca
 import numpy as np
 
+from rollersim.blade.params import LinearTMD
 from rollersim.core.artefacts import Model, load_model
 from rollersim.core.validation import InputError, check_range
 from rollersim.turbine.airfoils import AeroBlade, nrel5mw_aero
 from rollersim.turbine.bem import BEM
 from rollersim.turbine.control import Baseline, steady_operating_point
-from rollersim.turbine.structure import TurbineStructure, model_parameters, nrel5mw_turbine, roller_parameters
+from rollersim.turbine.structure import (
+    TurbineStructure,
+    model_parameters,
+    nrel5mw_turbine,
+    roller_parameters,
+    tmd_parameters,
+)
 from rollersim.turbine.unsteady import AeroOptions, nrel5mw_tower_aero, nrel5mw_ua
 from rollersim.turbine.wind_input import FieldWind, UniformWind, as_wind
 
@@ -135,6 +143,11 @@ class Coupled:
     tower_table: tuple = ()
 
     @property
+    def tmd(self) -> bool:
+        """Whether the blades carry linear TMDs (``turbine16_tmd``, coordinates z1..z3) rather than rollers."""
+        return isinstance(self.damper, LinearTMD)
+
+    @property
     def nq(self) -> int:
         """Number of DOFs."""
         return len(self.model.state_names) // 2
@@ -222,7 +235,10 @@ def _stations(turbine: TurbineStructure, bem: BEM, Omega: float) -> np.ndarray:
 
 
 def blade2_parameters(values: dict, Omega: float, damper, eps: float) -> dict:
-    """The 2-DOF model's parameters from the turbine's own (channels.F0_DEFINITION)."""
+    """The 2-DOF model's parameters from the turbine's own (channels.F0_DEFINITION).
+
+    Those of ``blade``, ``blade_roller`` or, with a `LinearTMD`, ``blade_tmd`` (its spring kt and dashpot ct).
+    """
     out = {
         "m0": values["mee"],
         "k0": values["ke"] + Omega**2 * values["Ge1"],
@@ -230,9 +246,24 @@ def blade2_parameters(values: dict, Omega: float, damper, eps: float) -> dict:
         "Omega": Omega,
         "g": values["g"],
     }
-    if damper is not None:
+    if isinstance(damper, LinearTMD):
+        out |= {k: values[k] for k in ("m", "kt", "ct", "a", "b", "x0")}
+    elif damper is not None:
         out |= {k: values[k] for k in ("me", "m", "Re", "a", "b", "x0", "mu")} | {"eps": eps}
     return out
+
+
+def model_for(damper) -> str:
+    """The generated model of a run with `damper` in each blade: turbine13 (None), turbine16_tmd, turbine16."""
+    if damper is None:
+        return "turbine13"
+    return "turbine16_tmd" if isinstance(damper, LinearTMD) else "turbine16"
+
+
+def damper_parameters(turbine: TurbineStructure, damper, x0: float, Omega: float) -> dict[str, float]:
+    """The damper's entries of the model's parameters: `tmd_parameters` or `roller_parameters`."""
+    make = tmd_parameters if isinstance(damper, LinearTMD) else roller_parameters
+    return make(turbine, damper, x0, Omega)
 
 
 def build(
@@ -256,12 +287,13 @@ def build(
     turbine, aero, controller : optional
         Structure (default `nrel5mw_turbine`), aerodynamic blade (default `nrel5mw_aero`), controller
         (default the NREL 5 MW `Baseline`).
-    damper : rollersim.RollerDamper, optional
-        A roller in each blade at `x0` (m from the rotor apex): the model becomes ``turbine16``.
+    damper : rollersim.RollerDamper or rollersim.LinearTMD, optional
+        A roller in each blade at `x0` (m from the rotor apex): the model becomes ``turbine16``; a linear TMD in
+        each blade there: ``turbine16_tmd``.
     friction : {"sign", "smooth"}
-        Roller friction sign(θ̇) or tanh(θ̇/ε) (turbine16 only).
+        Roller friction sign(θ̇) or tanh(θ̇/ε) (turbine16 only: a TMD refuses "smooth").
     eps : float, optional
-        ε of the smooth friction (rad/s); default the model's.
+        ε of the smooth friction (rad/s); default the model's (turbine16 only).
     aero_options : rollersim.turbine.unsteady.AeroOptions, optional
         The aerodynamic switches (default: the reference deck's, `AeroOptions()`). Dynamic stall takes the
         shipped NREL 5 MW UA parameters and the tower influence its AeroDyn tower table.
@@ -275,19 +307,20 @@ def build(
     controller = controller or Baseline(gear_ratio=turbine.gear_ratio)
     if friction not in ("sign", "smooth"):
         raise InputError(f"friction = {friction!r}; allowed: 'sign', 'smooth'")
+    if isinstance(damper, LinearTMD) and (friction != "sign" or eps is not None):
+        raise InputError("friction and eps are the roller's friction: a LinearTMD has a linear dashpot, no friction")
     turbine.check_static_stability()  # before any computation: a structure that buckles has no modes
     bem = BEM(aero)
     op = operating_point(
         wind.mean, bem, controller, cone=math.radians(turbine.cone_deg), tilt=math.radians(turbine.tilt_deg)
     )
     values = model_parameters(turbine, op.rotor_speed)
-    if damper is None:
-        model, variant = load_model("turbine13"), ""
-    else:
-        model = load_model("turbine16")
-        variant = "smooth" if friction == "smooth" else ""
+    model, variant = load_model(model_for(damper)), ""
+    if damper is not None:
         check_range("x0", x0, aero.hub_radius, aero.tip_radius, unit="m")
-        values |= roller_parameters(turbine, damper, x0, op.rotor_speed)
+        values |= damper_parameters(turbine, damper, x0, op.rotor_speed)
+    if damper is not None and not isinstance(damper, LinearTMD):
+        variant = "smooth" if friction == "smooth" else ""
         eps_default = model.manifest["derivation"]["options"].get("eps_default", 1e-3)
         values["eps"] = check_range("eps", eps, 0, lo_open=True, unit="rad/s") if eps is not None else eps_default
     missing = [n for n in model.param_names if n not in values]
@@ -317,22 +350,26 @@ def build(
 
 
 def with_damper(c: Coupled, damper) -> Coupled:
-    """`c` with another roller in each blade at the same x0: a lane of a batch (`rollersim.turbine.run.run_lanes`).
+    """`c` with another damper in each blade at the same x0: a lane of a batch (`rollersim.turbine.run.run_lanes`).
 
-    Only the roller's entries of p change (`roller_parameters` at the run's x0 and operating speed), so the
+    Only the damper's entries of p change (`damper_parameters` at the run's x0 and operating speed), so the
     lane shares `c`'s operating point, structure, wind and compiled loop; built as `build` would build it with
     `damper`, to the last bit of p, without the operating point's trim and the blade's modal analysis again.
 
     Raises
     ------
     InputError
-        `c` has no damper (a turbine13 run has no roller parameters to change).
+        `c` has no damper (a turbine13 run has no roller parameters to change), or `damper` is of the other
+        kind (a roller's run is a turbine16 one, a TMD's a turbine16_tmd one).
     """
     if c.damper is None:
         raise InputError("with_damper needs a turbine16 run (built with a damper); this one has none")
+    if model_for(damper) != c.model.name:
+        kind = type(damper).__name__
+        raise InputError(f"damper = {kind}: this run is a {c.model.name} one; build a run with this damper instead")
     p = c.p.copy()
     x0 = float(c.p[c.pidx("x0")])
-    values = roller_parameters(c.turbine, damper, x0, c.op.rotor_speed)
+    values = damper_parameters(c.turbine, damper, x0, c.op.rotor_speed)
     for name, v in values.items():
         p[c.pidx(name)] = v
     full = dict(zip(c.model.param_names, p[: c.n_model], strict=True))

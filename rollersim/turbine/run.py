@@ -449,10 +449,11 @@ def turbine(
         Output interval (s), a multiple of dt (default dt).
     turbine, aero, controller : optional
         Structure, aerodynamic blade and controller (default: the shipped NREL 5 MW and its baseline).
-    damper : rollersim.RollerDamper, optional
-        A roller in each blade at `x0` (m from the rotor apex): ``turbine16`` with ``theta1..3``.
+    damper : rollersim.RollerDamper or rollersim.LinearTMD, optional
+        A roller in each blade at `x0` (m from the rotor apex): ``turbine16`` with ``theta1..3``; a linear TMD
+        in each blade: ``turbine16_tmd`` with ``z1..3`` and the ``BStC1_B<j>_YQ``/``YQD`` channels.
     friction, eps
-        Roller friction sign(θ̇) or tanh(θ̇/ε).
+        Roller friction sign(θ̇) or tanh(θ̇/ε) (a LinearTMD refuses them).
     backend : {"compiled", "vm"}
         Compiled C from the cache (default; falls back to the VM with a warning) or CasADi's VM.
     progress : callable, optional

@@ -29,7 +29,8 @@ the summation needs only the motion the modes give, which they describe well. Th
 * **The rest of the turbine** for the tower base, each body as the model has it: the hub mass at the apex,
   the hub's and the generator's spin inertia about the shaft (their angular momentum's rate, gyroscopic
   terms included), the nacelle's mass at its CM and its inertia, the yaw-bearing mass at the tower top, the
-  rollers of turbine16 (inertia with their equivalent mass me, weight with their mass m, as in T and U).
+  rollers of turbine16 (inertia with their equivalent mass me, weight with their mass m, as in T and U), the
+  TMD masses of turbine16_tmd (inertia and weight with their mass m).
 * **The tower itself**: its two static shapes ψ1, ψ2 (unit top displacement, unit top slope,
   `rollersim.turbine.tower`) give the deflection u(z) = ψ1 q7 + ψ2 q10 (fore-aft; side-side q8, q9), so its
   weight adds g ∫ μ u dz about yt (P-delta) and its inertia −∫ μ (z − z_b) ü dz (`TowerTopPlane.mass_moments`).
@@ -206,9 +207,10 @@ def load_function(c: Coupled) -> ca.Function:
         M_root += ca.sum2(ca.cross(pos[:, sl] - ca.repmat(root, 1, n), force[:, sl], 1))
         F_blade += ca.sum2(force[:, sl])
         if c.damper is not None:
-            roller = _roller(c, x, par, P, e_n[:, j], e_t[:, j], pitch[j], j)
-            load = par["m"] * gvec - par["me"] * rate(velocity(roller))
-            M_root += ca.cross(roller - root, load)
+            point = (_tmd if c.tmd else _roller)(c, x, par, P, e_n[:, j], e_t[:, j], pitch[j], j)
+            inertia = par["m"] if c.tmd else par["me"]
+            load = par["m"] * gvec - inertia * rate(velocity(point))
+            M_root += ca.cross(point - root, load)
             F_blade += load
         M_base += M_root + ca.cross(root - base, F_blade)
         mxc, myc = ca.dot(M_root, xc), ca.dot(M_root, yc)
@@ -264,3 +266,18 @@ def _roller(c: Coupled, x, par: dict, P: list, e_n, e_t, pitch, j: int):
     cg, sg = ca.cos(pitch + par["tw0"]), ca.sin(pitch + par["tw0"])
     p0, p1 = cg * l0 + sg * l1, cg * l1 - sg * l0  # derive.turbine._turn
     return P[0] + p0 * e_n - p1 * e_t + (par["x0"] + par["Re"] * ca.cos(beta)) * P[1]
+
+
+def _tmd(c: Coupled, x, par: dict, P: list, e_n, e_t, pitch, j: int):
+    """TMD j's inertial position (turbine16_tmd; `derive.turbine._tmd_point`, exact in the slope φ = b qe).
+
+    In the section's axes at x0 (flapwise, −edgewise, blade axis): (af qf + z sin tw0, −(a qe + z cos tw0 cos φ),
+    x0 − z cos tw0 sin φ), z along the pitched, untwisted blade frame's edgewise axis; turned with γ = pitch + tw0
+    as the roller's track.
+    """
+    qe, qf, z = x[c.names[f"qe{j + 1}"]], x[c.names[f"qf{j + 1}"]], x[c.names[f"z{j + 1}"]]
+    phi, ct, st = par["b"] * qe, ca.cos(par["tw0"]), ca.sin(par["tw0"])
+    l0, l1 = par["af"] * qf + st * z, -(par["a"] * qe + ct * ca.cos(phi) * z)
+    cg, sg = ca.cos(pitch + par["tw0"]), ca.sin(pitch + par["tw0"])
+    p0, p1 = cg * l0 + sg * l1, cg * l1 - sg * l0  # derive.turbine._turn
+    return P[0] + p0 * e_n - p1 * e_t + (par["x0"] - ct * ca.sin(phi) * z) * P[1]

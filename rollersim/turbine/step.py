@@ -464,8 +464,8 @@ def _f0_2dof(c: Coupled, x, xd, t, j: int, p2: dict):
         blade = load_model("blade")
         x2, a2 = ca.vertcat(qe, qe_d), qe_dd
     else:
-        blade = load_model("blade_roller")
-        k = idx[f"theta{j + 1}"]
+        blade = load_model("blade_tmd" if c.tmd else "blade_roller")
+        k = idx[f"z{j + 1}" if c.tmd else f"theta{j + 1}"]
         x2 = ca.vertcat(qe, x[k], qe_d, x[nq + k])
         a2 = ca.vertcat(qe_dd, xd[nq + k])
     p2 = ca.vertcat(*(p2[n] for n in blade.param_names))
@@ -562,6 +562,8 @@ def observe_function(c: Coupled, xdot: ca.Function | None = None) -> ca.Function
     f0 = [_f0_2dof(c, x, xd, t, j, p2) for j in range(3)]
     y += [*f0, f0[0]]
     y += [Q[c.names[f"qe{j + 1}"]] for j in range(3)]
+    if c.tmd:  # ServoDyn's blade StC Y displacement and rate (channels.stc_channels): along yb = −z's axis
+        y += [-x[k + c.names[f"z{j + 1}"]] for k in (0, nq) for j in range(3)]
     inner = ca.Function("turbine_channels", [x, rest, t, d, dt, p, L], [ca.vertcat(*y)])
     z = ca.MX.sym("z", c.nz)
     return ca.Function(
@@ -578,7 +580,8 @@ def output_channels(model: Model) -> list[ch.Channel]:
     units = model.units()
     descr = {q["name"]: q["description"] for q in model.manifest["states"]}
     states = [ch.Channel(n, units[n] or "-", descr[n]) for n in model.state_names]
-    return [*ch.channel_list(), *states, *ch.f0_channels()]
+    stc = ch.stc_channels() if "z1" in model.state_names else []
+    return [*ch.channel_list(), *states, *ch.f0_channels(), *stc]
 
 
 @functools.cache

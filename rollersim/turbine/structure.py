@@ -446,6 +446,40 @@ def roller_parameters(turbine: TurbineStructure, damper, x0: float, Omega: float
     }
 
 
+def tmd_parameters(turbine: TurbineStructure, damper, x0: float, Omega: float) -> dict[str, float]:
+    """The turbine16_tmd parameters (identical linear TMDs at radius `x0` in the three blades), by name.
+
+    Parameters
+    ----------
+    turbine : TurbineStructure
+        The structure (for the mode values at x0).
+    damper : rollersim.blade.params.LinearTMD
+        The TMD: m, k, c.
+    x0 : float
+        Damper radius from the rotor apex along the blade axis (m).
+    Omega : float
+        Rotor speed of the mode shapes (rad/s), as given to `model_parameters`.
+
+    Returns
+    -------
+    dict
+        ``m, kt, ct, a, b, af, x0, tw0`` (derive/turbine.py's names): kt is the spring itself, softened in
+        operation by m Ω² through the model's kinetic energy, as in ``blade_tmd``; tw0, the structural twist at
+        x0, places the blade's deflection there (the TMD's own axis is the pitched blade frame's, untwisted).
+    """
+    values = turbine.mode_values_at(x0, Omega)
+    return {
+        "m": float(damper.m),
+        "kt": float(damper.k),
+        "ct": float(damper.c),
+        "a": values["a"],
+        "b": values["b"],
+        "af": values["af"],
+        "x0": float(x0),
+        "tw0": values["tw0"],
+    }
+
+
 def model_parameters(
     turbine: TurbineStructure,
     Omega: float,

@@ -1,6 +1,9 @@
-"""The turbine models derived from their energies (derive/turbine.py → generated/turbine13.*, turbine16.*).
+"""The turbine models derived from their energies (derive/turbine.py → generated/turbine13, turbine16, turbine16_tmd).
 
 * locked to one blade at constant rotor speed, turbine16 is the 2-DOF blade–roller model (eqs. 21–22);
+* turbine16_tmd's energies are turbine13's plus terms proportional to the TMD mass (and the springs), and locked
+  to one blade at constant rotor speed they are the 2-DOF ``blade_tmd`` model's to second order (exact, SymPy);
+* with only the TMDs' dashpots dissipating, the energy lost in a free decay in rotation is their dissipation;
 * M is symmetric positive definite at random states;
 * with aerodynamics, damping, friction and control off and the rotor free, the Jacobi integral is conserved;
 * the station kinematics (the aerodynamics' virtual work) are those of T: Σ∫μ JᵀJ = M at zero deflection,
@@ -9,6 +12,7 @@
 * generated C, CasADi VM and SymPy lambdify agree.
 """
 
+import functools
 import shutil
 import subprocess
 from pathlib import Path
@@ -16,6 +20,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+import sympy as sp
 from numpy.polynomial import polynomial as npoly
 
 from derive import turbine as tb
@@ -99,8 +104,12 @@ def blade_integrals(rng, n_nodes=48, twist=True):
     return p, quad
 
 
-def turbine_params(rng, roller=True, scale=0.3, twist=True):
-    """A random NREL 5 MW-like parameter set (notes §4, §10), each rigid-body value scaled by 1 ± scale."""
+def turbine_params(rng, roller=True, scale=0.3, twist=True, tmd=False):
+    """A random NREL 5 MW-like parameter set (notes §4, §10), each rigid-body value scaled by 1 ± scale.
+
+    `roller` adds the damper's values (the roller's, and with `tmd` a TMD's spring and dashpot too: m is then
+    the TMD's mass, tuned near the edgewise mode, 1.1 Hz, in operation).
+    """
     s = lambda v: v * rng.uniform(1 - scale, 1 + scale)  # noqa: E731
     p, quad = blade_integrals(rng, twist=twist)
     # Tower-top Ritz mass and stiffness per plane (notes §4.3 [CALC]); 1 % damping, stiffness-proportional.
@@ -126,7 +135,20 @@ def turbine_params(rng, roller=True, scale=0.3, twist=True):
         p |= {"a": npoly.polyval(xf, quad["c_e"]), "af": npoly.polyval(xf, quad["c_f"])}
         p["b"] = npoly.polyval(xf, npoly.polyder(quad["c_e"])) / (R_TIP - R_HUB)
         p["tw0"] = float(np.interp(xf, quad["x"], quad["tw"]))
+    if roller and tmd:
+        p["kt"] = p["m"] * ((2 * np.pi * s(1.1)) ** 2 + 1.27**2)  # omega_t² + Ω² at 12.1 rpm
+        p["ct"] = 2 * s(0.05) * p["m"] * 2 * np.pi * 1.1
     return p, quad
+
+
+def model_params(rng, model, **kwargs):
+    """`turbine_params` for the generated `model` (its damper's values)."""
+    return turbine_params(rng, roller=model.name != "turbine13", tmd=model.name == "turbine16_tmd", **kwargs)
+
+
+def index_of(model):
+    """Position of each coordinate in q of the generated `model`, by name."""
+    return {"turbine13": tb.INDEX13, "turbine16": tb.INDEX16, "turbine16_tmd": tb.INDEX16T}[model.name]
 
 
 def pitch_inputs(rng, model, n, rates=True):
@@ -149,7 +171,7 @@ def pvec(model, p):
 def random_states(rng, model, n=N):
     """Random states: deflections of a few m (blade) and cm (tower), any azimuth and roller angle."""
     nq = len(model.state_names) // 2
-    index = tb.INDEX16 if nq == 16 else tb.INDEX13
+    index = index_of(model)
     q = np.zeros((n, nq))
     qd = np.zeros((n, nq))
     for j in range(3):
@@ -157,9 +179,12 @@ def random_states(rng, model, n=N):
         q[:, index[f"qe{j + 1}"]] = rng.uniform(-2, 2, n)
         qd[:, index[f"qf{j + 1}"]] = rng.uniform(-5, 5, n)
         qd[:, index[f"qe{j + 1}"]] = rng.uniform(-5, 5, n)
-        if nq == 16:
+        if f"theta{j + 1}" in index:
             q[:, index[f"theta{j + 1}"]] = rng.uniform(-np.pi, np.pi, n)
             qd[:, index[f"theta{j + 1}"]] = rng.uniform(-8, 8, n)
+        if f"z{j + 1}" in index:  # TMD travel of a metre (m), rates of 5 m/s
+            q[:, index[f"z{j + 1}"]] = rng.uniform(-1, 1, n)
+            qd[:, index[f"z{j + 1}"]] = rng.uniform(-5, 5, n)
     for name, amp in (("q7", 1), ("q8", 0.5), ("q9", 0.02), ("q10", 0.02), ("q11", 0.01)):
         q[:, index[name]] = rng.uniform(-amp, amp, n)  # m or rad
         qd[:, index[name]] = rng.uniform(-amp, amp, n)  # m/s or rad/s
@@ -238,16 +263,102 @@ def test_turbine16_reduces_to_blade_roller_per_blade():
     print(f"turbine16 -> blade_roller: largest relative difference {worst:.1e}")
 
 
+# ---------------------------------------------------------------- turbine16_tmd: its energies
+
+
+def test_turbine16_tmd_energies_are_turbine13_plus_the_tmds_and_reduce_to_blade_tmd():
+    # Exact, in SymPy. (1) With the TMD mass m = 0 the energies are turbine13's and the springs' ½ kt z²: the
+    # structural equations of the 13 DOFs are turbine13's, and the TMD terms are all proportional to m.
+    # (2) Flap, tower and drivetrain locked, q12 = Ω t − 2π j/3 prescribed, no tilt, cone, pitch, twist, hub
+    # offset: blade j's TMD terms are the 2-DOF blade_tmd's (derive/blade_roller.py, exact in q and z) truncated
+    # at second order in (q, z, q̇, ż), the truncation of the turbine's energies; what remains is free of (q, z)
+    # and their rates: the other two blades' masses at x0 (½ m Ω² x0² each, and their weight, which sums with
+    # blade j's to zero over the three azimuths).
+    from derive import blade_roller as br  # noqa: PLC0415
+
+    T, U = tb.tmd_energies()
+    T13, U13 = tb.energies(False)
+    dT, dU = sp.expand(T - T13), sp.expand(U - U13)
+    assert dT.subs(tb.m, 0) == 0
+    assert sp.expand(dU.subs(tb.m, 0) - sum(tb.kt * z**2 for z in tb.ZT) / 2) == 0
+    Om, e = sp.Symbol("Om", positive=True), sp.Symbol("e")
+
+    def explicit(x):
+        return x.replace(lambda a: isinstance(a, tb.Pitched), lambda a: a.explicit())
+
+    small = {br.q: e * br.q, br.z: e * br.z, br.q_dot: e * br.q_dot, br.z_dot: e * br.z_dot}
+
+    def second_order(x):
+        return sp.expand(sp.series(x.xreplace(small), e, 0, 3).removeO().subs(e, 1))
+
+    T2 = second_order(br.tmd_kinetic_energy())
+    U2 = second_order(br.m * br.g * br.tmd_position()[1] + br.kt * br.z**2 / 2)
+    held = (*tb.QF, *tb.QT, tb.q13)
+    for j in range(3):
+        others = [k for k in range(3) if k != j]
+        lock = dict.fromkeys((*held, *(tb.RATE[s] for s in held), *tb.PITCH, *tb.PITCH_RATE), 0)
+        lock |= {s: 0 for k in others for s in (tb.QE[k], tb.ZT[k], tb.RATE[tb.QE[k]], tb.RATE[tb.ZT[k]])}
+        lock |= dict.fromkeys((tb.tilt, tb.cone, tb.tw0, tb.overhang, tb.z_sh, tb.h_top), 0)
+        lock |= {tb.q12: Om * br.t - 2 * sp.pi * j / 3, tb.RATE[tb.q12]: Om}
+        to2 = {tb.QE[j]: br.q, tb.RATE[tb.QE[j]]: br.q_dot, tb.ZT[j]: br.z, tb.RATE[tb.ZT[j]]: br.z_dot, Om: br.Omega}
+        to2 |= {tb.m: br.m, tb.kt: br.kt, tb.a: br.a, tb.b: br.b, tb.x0: br.x0, tb.g: br.g}
+        Tj, Uj = (sp.expand(sp.expand_trig(explicit(d.xreplace(lock))).xreplace(to2)) for d in (dT, dU))
+        rest_T = sp.simplify(Tj - T2)
+        rest_U = sp.simplify(sp.expand_trig(Uj - U2))
+        assert sp.simplify(rest_T - 2 * br.m * br.Omega**2 * br.x0**2 / 2) == 0, (j, rest_T)
+        assert sp.simplify(rest_U + br.m * br.g * br.x0 * sp.cos(br.Omega * br.t)) == 0, (j, rest_U)
+
+
+def test_tmd_dashpot_dissipation_is_the_energy_lost_in_a_free_decay_in_rotation():
+    # turbine16_tmd with every dissipation off but the TMDs' dashpots ct: no aerodynamics (zero loads), no
+    # generator torque, no structural or drivetrain damping; gravity on (conservative, in U), the rotor free at
+    # 12.1 rpm, the blades and TMDs released from a deflection. The Jacobi integral h (the energy: L has no t)
+    # then falls at the dashpots' power, dh/dt = −ct Σ ż_j², so h(t) + D(t) = h(0) with D = ∫ ct Σ ż² dt,
+    # integrated as a further state. CVODES at rtol 1e-13 holds h to ~1e-11 of T(0) (the conservative test
+    # above); the bound 1e-9 T(0) is ~1e-5 of what the dashpots dissipate, which a missing or doubled term (a
+    # Coriolis or centrifugal term of the TMD not in T) would exceed by orders of magnitude.
+    rng = np.random.default_rng(19)
+    model = load_model("turbine16_tmd")
+    p, _ = model_params(rng, model)
+    p |= {k: 0.0 for k in p if k[0] == "C" or k in ("cf", "ce", "c_dt", "Ctw_yaw")}
+    pv = pvec(model, p)
+    n = len(model.state_names) // 2
+    index = index_of(model)
+    x0 = np.zeros(2 * n + 1)
+    for j in range(3):
+        x0[index[f"qf{j + 1}"]], x0[index[f"qe{j + 1}"]] = 1.0, 0.5 * (j - 1)
+        x0[index[f"z{j + 1}"]] = 0.5 * (j + 1)
+    x0[n + index["q12"]] = 1.26711  # 12.1 rpm
+    xdot = model.function("xdot")
+    x = ca.SX.sym("x", 2 * n + 1)
+    u = pitch_inputs(rng, model, 1, rates=False)
+    zd = ca.vertcat(*(x[n + index[f"z{j + 1}"]] for j in range(3)))
+    power = p["ct"] * ca.sumsqr(zd)
+    ode = {"x": x, "ode": ca.vertcat(xdot(x[: 2 * n], u, 0.0, pv), power)}
+    grid = np.linspace(0, 20, 41)
+    opts = {"abstol": 1e-12, "reltol": 1e-13, "linear_multistep_method": "adams", "max_num_steps": 10**6}
+    sim = ca.integrator("decay", "cvodes", ode, 0.0, grid[1:], opts)
+    X = np.hstack([x0[:, None], np.array(sim(x0=x0)["xf"])])
+    T, _, h = (np.array(v).ravel() for v in model.function("energy").map(X.shape[1])(X[: 2 * n], u, 0.0, pv))
+    D = X[-1]
+    balance = np.max(np.abs(h + D - h[0])) / T[0]
+    print(f"turbine16_tmd: dissipated {D[-1]:.4g} J in 20 s; |h + D - h(0)| <= {balance:.1e} of T(0) = {T[0]:.3e} J")
+    assert balance <= 1e-9
+    assert D[-1] > 1e4 * 1e-9 * T[0]  # the dashpots dissipate far beyond the bound: the check is not empty
+    assert np.ptp(X[index["z1"]]) > 0.1  # the TMDs swing
+    assert X[index["q12"], -1] > 20  # the rotor turns
+
+
 # ---------------------------------------------------------------- mass matrix
 
 
-@pytest.mark.parametrize("name", ["turbine13", "turbine16"])
+@pytest.mark.parametrize("name", ["turbine13", "turbine16", "turbine16_tmd"])
 def test_mass_matrix_symmetric_positive_definite(name):
     rng = np.random.default_rng(3)
     model = load_model(name)
     n = len(model.state_names) // 2
     X = random_states(rng, model).T
-    Pm = np.column_stack([pvec(model, turbine_params(rng, roller=name == "turbine16")[0]) for _ in range(N)])
+    Pm = np.column_stack([pvec(model, model_params(rng, model)[0]) for _ in range(N)])
     U = pitch_inputs(rng, model, N)
     M = np.array(model.function("M").map(N)(X, U, np.zeros((1, N)), Pm)).reshape(n, n, N, order="F")
     M = np.moveaxis(M, 2, 0)
@@ -264,23 +375,25 @@ def test_mass_matrix_symmetric_positive_definite(name):
 # ---------------------------------------------------------------- Jacobi integral
 
 
-@pytest.mark.parametrize("name", ["turbine13", "turbine16"])
+@pytest.mark.parametrize("name", ["turbine13", "turbine16", "turbine16_tmd"])
 def test_jacobi_integral_conserved_over_100_s(name):
     # Conservative turbine: no damping, friction, aerodynamics or generator torque; rotor free, gravity on.
     # L has no explicit t (q12 is the azimuth) and the pitch (different per blade, twist on) is constant, so
     # h = Σq̇∂L/∂q̇ − L is constant along the motion.
     rng = np.random.default_rng(11)
     model = load_model(name)
-    p, _ = turbine_params(rng, roller=name == "turbine16")
-    p |= {k: 0.0 for k in p if k[0] == "C" or k in ("cf", "ce", "c_dt", "Ctw_yaw", "mu")}
+    p, _ = model_params(rng, model)
+    p |= {k: 0.0 for k in p if k[0] == "C" or k in ("cf", "ce", "c_dt", "Ctw_yaw", "mu", "ct")}
     pv = pvec(model, p)
     n = len(model.state_names) // 2
-    index = tb.INDEX16 if n == 16 else tb.INDEX13
+    index = index_of(model)
     x0 = np.zeros(2 * n)
     for j in range(3):
         x0[index[f"qf{j + 1}"]], x0[index[f"qe{j + 1}"]] = 1.0, 0.5 * (j - 1)
-        if n == 16:
+        if f"theta{j + 1}" in index:
             x0[index[f"theta{j + 1}"]] = 0.3 * (j + 1)
+        if f"z{j + 1}" in index:
+            x0[index[f"z{j + 1}"]] = 0.4 * (j - 1)
     x0[index["q7"]], x0[index["q8"]] = 0.3, 0.1
     x0[n + index["q12"]] = 1.26711  # 12.1 rpm
     xdot = model.function("xdot")
@@ -309,7 +422,7 @@ def pitch_arg(rng, rates=True):
     return np.concatenate([np.deg2rad(rng.uniform(-10, 95, 3)), np.deg2rad(rng.uniform(-8, 8, 3)) * rates])
 
 
-@pytest.mark.parametrize("name", ["turbine13", "turbine16"])
+@pytest.mark.parametrize("name", ["turbine13", "turbine16", "turbine16_tmd"])
 def test_station_partial_velocities_reproduce_blade_mass_matrix(name):
     # At zero deflection the truncated T is exact, so its mass matrix is Σ_j ∫ μ JᵀJ dr of the station
     # kinematics (the Jacobian the aerodynamic loads use for their virtual work) plus the rigid bodies.
@@ -322,7 +435,7 @@ def test_station_partial_velocities_reproduce_blade_mass_matrix(name):
     Mfn = model.function("M")
     names = [q["name"] for q in model.manifest["inputs"]]
     for _ in range(10):
-        p, quad = turbine_params(rng, roller=name == "turbine16")
+        p, quad = model_params(rng, model)
         rigid = ("Mtw_yaw", "m_top", "m_nac", "Ixx_nac", "Iyy_nac", "Izz_nac", "m_hub", "J_hub", "J_gen", "me", "m")
         for k in list(p):
             if k in rigid or k[:3] in ("Mfa", "Mss"):
@@ -343,7 +456,7 @@ def test_station_partial_velocities_reproduce_blade_mass_matrix(name):
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9 * np.abs(want).max())
 
 
-@pytest.mark.parametrize("name", ["turbine13", "turbine16"])
+@pytest.mark.parametrize("name", ["turbine13", "turbine16", "turbine16_tmd"])
 def test_station_velocities_are_the_rate_of_their_positions(name):
     # At pitched (−10° to 95°, pitching at up to 8°/s), twisted, deflected, coned and tilted states:
     # * {model}_point's and {model}_station's velocities equal d pos/dt = ∂pos/∂q q̇ + ∂pos/∂pitch pitch_rate
@@ -362,7 +475,7 @@ def test_station_velocities_are_the_rate_of_their_positions(name):
     rate = ca.jtimes(pos, xs[: nx // 2], xs[nx // 2 :]) + ca.jtimes(pos, as_[:3], as_[3:]) + ca.jacobian(pos, ts)
     d_dt = ca.Function("d_dt", [xs, ts, ps, as_, ss], [rate])
     for x in random_states(rng, model, 20):
-        p, quad = turbine_params(rng, roller=name == "turbine16")
+        p, quad = model_params(rng, model)
         p["cone"] = np.deg2rad(rng.choice([-1, 1]) * rng.uniform(2, 5))
         pv = pvec(model, p)
         a = pitch_arg(rng)
@@ -428,31 +541,44 @@ def test_station_velocity_of_rigid_rotation_and_pitched_modes():
 
 @pytest.fixture(scope="module")
 def turbine_clib(tmp_path_factory):
+    """The shared library of a model's generated C, compiled when a test first asks for it."""
     cc = shutil.which("cc")
     assert cc, "a C compiler (cc) is required"
     libs = {}
-    for name in ("turbine13", "turbine16"):
-        lib = tmp_path_factory.mktemp("tlib") / f"{name}.so"
-        # -O0: the check is of the values, and turbine16.c (4.7 MB since the pitched modes) takes minutes at -O1.
-        cmd = [cc, "-O0", "-shared", "-fPIC", "-ffp-contract=off", str(GENERATED / f"{name}.c"), "-o", str(lib), "-lm"]
-        subprocess.run(cmd, check=True, capture_output=True)
-        libs[name] = lib
-    return libs
+
+    def lib_of(name):
+        if name not in libs:
+            lib = tmp_path_factory.mktemp("tlib") / f"{name}.so"
+            # -O0: the check is of the values, and turbine16.c (4.7 MB since the pitched modes) takes minutes at
+            # -O1.
+            src = str(GENERATED / f"{name}.c")
+            cmd = [cc, "-O0", "-shared", "-fPIC", "-ffp-contract=off", src, "-o", str(lib), "-lm"]
+            subprocess.run(cmd, check=True, capture_output=True)
+            libs[name] = lib
+        return libs[name]
+
+    return lib_of
 
 
-@pytest.mark.parametrize("name", ["turbine13", "turbine16"])
+@functools.cache
+def model_specs():
+    """The models' specs, built once for the module (the energies and station kinematics of all three: ~15 s)."""
+    return {s.name: s for s in tb.models()}
+
+
+@pytest.mark.parametrize("name", ["turbine13", "turbine16", "turbine16_tmd"])
 def test_generated_c_vm_and_lambdify_agree(name, turbine_clib):
     rng = np.random.default_rng(13)
     n_points = 100  # lambdify evaluates one state per call (~10 ms for turbine16)
     model = load_model(name)
-    spec = {s.name: s for s in tb.models()}[name]
+    spec = model_specs()[name]
     M_ref, f_ref = lambdified(spec)
     nx, nu = len(model.state_names), len(spec.inputs)
     X = random_states(rng, model, n_points)
     worst = {}
-    c_fns = {w: CFunction(turbine_clib[name], f"{name}_{w}") for w in ("M", "f", "xdot")}
+    c_fns = {w: CFunction(turbine_clib(name), f"{name}_{w}") for w in ("M", "f", "xdot")}
     for k in range(n_points):
-        p = pvec(model, turbine_params(rng, roller=name == "turbine16")[0])
+        p = pvec(model, model_params(rng, model)[0])
         x, u, t = X[k], rng.uniform(-1e5, 1e5, nu), np.array([0.0])
         u[-9:] = pitch_inputs(rng, model, 1)[-9:, 0]  # pitch angles, rates, accelerations
         Mv = np.array(model.function("M")(x, u, t, p))
