@@ -70,3 +70,42 @@ def test_a_heavy_damper_that_fits_warns_in_one_line_and_x0_may_be_from_the_root(
     assert len(warnings_) == 1
     assert warnings_[0].startswith("rollersim: warning: damper.m = ")
     assert CALLS[0]["x0"] == pytest.approx(45.0)  # 43.5 m from the root of the NREL 5 MW (hub radius 1.5 m)
+
+
+def test_family_tmd_runs_a_den_hartog_tmd_tuned_on_the_consistent_blade(monkeypatch, tmp_path):
+    # --damper --family tmd: a LinearTMD in each blade, Den Hartog's tuning (Den Hartog 1956, ch. 3) on the
+    # consistent reduced model's blade at the run's V0 (`reduced.consistent_blade`), the mass m/m0 of it.
+    from rollersim.blade.params import LinearTMD  # noqa: PLC0415
+    from rollersim.turbine.reduced import consistent_blade  # noqa: PLC0415
+
+    monkeypatch.setattr(turbine_run, "turbine", _capture)
+    CALLS.clear()
+    main(["turbine", "--damper", "--family", "tmd", "--out", str(tmp_path / "o.nc")])  # 1: the stand-in's error
+    tmd = CALLS[0]["damper"]
+    assert tmd == LinearTMD.from_den_hartog(consistent_blade(15.0, x0=45.0), 0.02)
+    assert tmd.notes["tuning"] == "den_hartog"
+    CALLS.clear()
+    argv = ["--freq-ratio", "0.97", "--damping-ratio", "0.06", "--mass-ratio", "0.03"]
+    main(["turbine", "--damper", "--family", "tmd", *argv, "--out", str(tmp_path / "o.nc")])
+    assert CALLS[0]["damper"] == LinearTMD.from_tuning(consistent_blade(15.0, x0=45.0), 0.03, 0.97, 0.06)
+
+
+@pytest.mark.parametrize(
+    ("argv", "start"),
+    [
+        (["--family", "tmd"], "--family tmd applies only with --damper"),
+        (["--damper", "--damping-ratio", "0.05"], "--damping-ratio is a linear TMD's"),
+        (["--damper", "--family", "tmd", "--friction", "smooth"], "--friction is the roller's friction law"),
+        (["--damper", "--family", "tmd", "--damping-ratio", "1.5"], "--damping-ratio = 1.5"),
+        (["--damper", "--family", "tmd", "--mass-ratio", "0"], "--mass-ratio = 0"),
+    ],
+)
+def test_bad_tmd_options_are_refused_in_one_line_before_any_work(monkeypatch, tmp_path, capsys, argv, start):
+    monkeypatch.setattr(turbine_run, "turbine", _capture)
+    CALLS.clear()
+    assert main(["turbine", *argv, "--out", str(tmp_path / "o.nc")]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1
+    assert err[0].startswith(f"rollersim: error: {start}")
+    assert CALLS == []
+    assert not (tmp_path / "o.nc").exists()

@@ -157,3 +157,68 @@ def test_rk4_error_is_the_series_term():
 def test_bad_inputs_are_refused_before_any_computation(kwargs, field):
     with pytest.raises(InputError, match=field):
         ae.linearize(**kwargs)
+
+
+# ---------------------------------------------------------------------------- a linear TMD in each blade
+@pytest.fixture(scope="module")
+def den_hartog_tmd():
+    from rollersim.blade.params import LinearTMD  # noqa: PLC0415
+    from rollersim.turbine.reduced import consistent_blade  # noqa: PLC0415
+
+    blade = consistent_blade(15.0, x0=45.0)
+    return LinearTMD.from_den_hartog(blade, 0.02), blade
+
+
+# Two azimuths and a 5-s settling: with the TMDs, the edge modes' frequencies moved by ≤ 4e-4 and their damping
+# ratios by ≤ 2e-3 relative between 1 and 4 azimuths and 5 and 30 s of settling at 15 m/s (measured), far inside
+# the bounds below.
+_LIN = {"n_azimuth": 2, "t_settle": 5.0}
+
+
+@pytest.fixture(scope="module")
+def lin_tmd(den_hartog_tmd):
+    return ae.linearize(15.0, damper=den_hartog_tmd[0], **_LIN)
+
+
+@pytest.fixture(scope="module")
+def lin_none():
+    return ae.linearize(15.0, **_LIN)
+
+
+def test_friction_rate_is_refused_for_a_tmd(den_hartog_tmd):
+    with pytest.raises(InputError, match="friction_rate is the rollers' friction: a LinearTMD has none"):
+        ae.linearize(15.0, damper=den_hartog_tmd[0], friction_rate=0.1)
+
+
+def test_without_dampers_each_edge_whirl_is_one_mode(lin_none):
+    labels = [m.label for m in lin_none.modes]
+    for whirl in ("edge backward whirl", "edge forward whirl"):
+        assert labels.count(whirl) == 1
+        assert f"{whirl} 2" not in labels
+    assert not any(label.startswith("tmd") for label in labels)
+
+
+def test_a_den_hartog_tmd_splits_each_edge_whirl_in_two_with_more_damping(den_hartog_tmd, lin_tmd, lin_none):
+    # turbine16_tmd at 15 m/s with Den Hartog's TMD (m = 0.02 m0 at 45 m, tuned on the consistent blade: its
+    # rotating-frame edgewise frequency, `reduced.consistent_blade`). In the rotating frame (MBC3):
+    # * each edge whirl of turbine13 becomes a pair straddling it, and the TMD's own (collective) mode sits at
+    #   √(k/m − Ω²), the softened spring the energies give (LinearTMD, derive/turbine.py): the collective edge
+    #   mode it could couple to is at 1.67 Hz, so the first-order shift μ_eff ft²/(fc² − ft²) ≈ 0.5 % of ft
+    #   (μ_eff = m a²/m0 = 0.005) bounds the difference: 1 % is asserted;
+    # * the pair shares the TMD's damping, about ζt/2 each (Den Hartog; ζt = 4.5 %) on top of the blade's
+    #   ~0.8 %: each member's damping ratio is asserted above twice the undamped whirl's.
+    tmd, blade = den_hartog_tmd
+    f_t = math.sqrt(tmd.k / tmd.m - blade.Omega**2) / (2 * math.pi)
+    modes = {m.label: m for m in lin_tmd.modes}
+    base = {m.label: m for m in lin_none.modes}
+    collective = modes["tmd collective"]
+    assert abs(collective.rotating_hz / f_t - 1) < 0.01
+    assert abs(collective.rotating_damping_ratio / tmd.damping_ratio(blade.Omega) - 1) < 0.05
+    for whirl in ("edge backward whirl", "edge forward whirl"):
+        low, high = modes[whirl], modes[f"{whirl} 2"]
+        assert low.participation["tmd whirl"] > 0.5  # the TMDs move in both members
+        assert low.rotating_hz < base[whirl].rotating_hz < high.rotating_hz
+        assert low.rotating_hz < f_t < high.rotating_hz
+        for m in (low, high):
+            assert m.rotating_damping_ratio > 2 * base[whirl].rotating_damping_ratio, (whirl, m)
+    print(lin_tmd.table())

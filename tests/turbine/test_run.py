@@ -184,6 +184,22 @@ def test_turbine16_runs_with_rollers():
     assert abs(np.mean(res["RotSpeed"]) / 12.1 - 1) < 2e-3
 
 
+def test_turbine16_tmd_runs_with_a_tmd_per_blade_and_servodyn_stc_channels():
+    # A LinearTMD in each blade: turbine16_tmd with z1..3, and ServoDyn's blade StC channels BStC1_B<j>_YQ, YQD
+    # along yb, which is −z's axis (rollersim.turbine.channels), so exactly −z and −ż.
+    tmd = rollersim.LinearTMD.from_den_hartog(rollersim.nrel5mw(x0=45.0), mass_ratio=0.02)
+    res = run.turbine(V0, 0.5, t_settle=0.0, damper=tmd, backend="vm")
+    assert res.attrs["model"] == "turbine16_tmd"
+    for j in (1, 2, 3):
+        assert np.all(np.isfinite(res[f"z{j}"]))
+        assert np.array_equal(res[f"BStC1_B{j}_YQ"], -res[f"z{j}"])
+        assert np.array_equal(res[f"BStC1_B{j}_YQD"], -res[f"z{j}_dot"])
+        assert res.units[f"BStC1_B{j}_YQ"] == "m"
+    assert abs(np.mean(res["RotSpeed"]) / 12.1 - 1) < 2e-3
+    # The start is static (q̇ = 0) and gravity pulls the masses once a revolution: they move.
+    assert np.ptp(res["z1"]) > 0
+
+
 @pytest.fixture(scope="module")
 def reference_dir():
     import os  # noqa: PLC0415
