@@ -69,14 +69,14 @@ DEG = 180 / math.pi
 
 F0_DEFINITION = """\
 f0_j (N), the edgewise modal load of blade j, is defined as the load that makes the reduced 2-DOF model of
-rollersim simulate (the `blade` model without a damper, `blade_roller` with one; paper eqs. 21-22) reproduce
-exactly the edgewise motion q_e,j(t) of blade j in this run:
+rollersim simulate (the `blade` model without a damper, `blade_roller` with a roller; paper eqs. 21-22;
+`blade_tmd` with a linear TMD) reproduce exactly the edgewise motion q_e,j(t) of blade j in this run:
 
-    f0_j = (M2 x2_ddot - f2(x2, f0 = 0))[0],   x2 = (q_e,j, theta_j) and their rates from this run,
+    f0_j = (M2 x2_ddot - f2(x2, f0 = 0))[0],   x2 = (q_e,j, theta_j) (a TMD: z_j) and their rates from this run,
 
 with the 2-DOF parameters taken from the turbine model itself: m0 = mee, c0 = ce, k0 = ke + Omega0^2 Ge1
 (the elastic and centrifugal stiffness of eq. 15) with Omega0 the run's operating rotor speed, Omega = Omega0,
-and the roller's me, m, Re, a, b, x0, mu.
+and the roller's me, m, Re, a, b, x0, mu (a TMD's m, kt, ct, a, b, x0).
 It therefore holds every term of blade j's edgewise equation in the 13/16-DOF model that the 2-DOF model does
 not have: the aerodynamic edgewise load (with the aerodynamic damping of the motion as it happened), the
 blade's own gravity (g Se sin psi, 1P), the periodic gravity stiffness (g Ge0 cos psi), the change of the
