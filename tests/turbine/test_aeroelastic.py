@@ -169,10 +169,10 @@ def den_hartog_tmd():
     return LinearTMD.from_den_hartog(blade, 0.02), blade
 
 
-# Two azimuths and a 5-s settling: with the TMDs, the edge modes' frequencies moved by ≤ 4e-4 and their damping
+# One azimuth and a 5-s settling: with the TMDs, the edge modes' frequencies moved by ≤ 4e-4 and their damping
 # ratios by ≤ 2e-3 relative between 1 and 4 azimuths and 5 and 30 s of settling at 15 m/s (measured), far inside
 # the bounds below.
-_LIN = {"n_azimuth": 2, "t_settle": 5.0}
+_LIN = {"n_azimuth": 1, "t_settle": 5.0}
 
 
 @pytest.fixture(scope="module")
