@@ -45,8 +45,14 @@ OpenFAST definitions followed (ElastoDyn, ServoDyn, AeroDyn output lists; OpenFA
   (ElastoDyn TipDxb, TipDyb; flapwise and edgewise in the pitched blade frame). OoPDefl, IPDefl are the same
   displacement along xc, yc.
 
+* ``BStC1_B1_YQ`` … ``BStC1_B3_YQ`` [m], ``BStC1_B1_YQD`` … [m/s]: with a linear TMD in each blade
+  (turbine16_tmd), the displacement and rate of blade j's TMD along the pitched blade frame's yb, the Y DOF of
+  ServoDyn's blade structural control (StC) number 1 on blade j (ServoDyn outputs BStC<n>_B<j>_YQ, YQD). The
+  model's z_j is along −yb (the direction of rotation at zero pitch, as q_e), so YQ = −z_j.
+
 The project's own channels: every state of the model by its manifest name (``qf1`` … ``q13_dot``, with
-dampers ``theta1..3``), and the edgewise modal loads ``f0_1..3`` (N) defined in `F0_DEFINITION`, ``f0``
+rollers ``theta1..3``, with TMDs ``z1..3``), and the edgewise modal loads ``f0_1..3`` (N) defined in
+`F0_DEFINITION`, ``f0``
 (= ``f0_1``, the name `rollersim simulate --load` reads), and their aerodynamic part ``f0aero_1..3`` (N); the
 consistent reduced model's excitation built from them is defined in `EXCITATION_DEFINITION`.
 """
@@ -63,14 +69,14 @@ DEG = 180 / math.pi
 
 F0_DEFINITION = """\
 f0_j (N), the edgewise modal load of blade j, is defined as the load that makes the reduced 2-DOF model of
-rollersim simulate (the `blade` model without a damper, `blade_roller` with one; paper eqs. 21-22) reproduce
-exactly the edgewise motion q_e,j(t) of blade j in this run:
+rollersim simulate (the `blade` model without a damper, `blade_roller` with a roller; paper eqs. 21-22;
+`blade_tmd` with a linear TMD) reproduce exactly the edgewise motion q_e,j(t) of blade j in this run:
 
-    f0_j = (M2 x2_ddot - f2(x2, f0 = 0))[0],   x2 = (q_e,j, theta_j) and their rates from this run,
+    f0_j = (M2 x2_ddot - f2(x2, f0 = 0))[0],   x2 = (q_e,j, theta_j) (a TMD: z_j) and their rates from this run,
 
 with the 2-DOF parameters taken from the turbine model itself: m0 = mee, c0 = ce, k0 = ke + Omega0^2 Ge1
 (the elastic and centrifugal stiffness of eq. 15) with Omega0 the run's operating rotor speed, Omega = Omega0,
-and the roller's me, m, Re, a, b, x0, mu.
+and the roller's me, m, Re, a, b, x0, mu (a TMD's m, kt, ct, a, b, x0).
 It therefore holds every term of blade j's edgewise equation in the 13/16-DOF model that the 2-DOF model does
 not have: the aerodynamic edgewise load (with the aerodynamic damping of the motion as it happened), the
 blade's own gravity (g Se sin psi, 1P), the periodic gravity stiffness (g Ge0 cos psi), the change of the
@@ -197,6 +203,16 @@ def f0_channels(n_blades: int = 3) -> list[Channel]:
         for j in range(n_blades)
     ]
     return out
+
+
+def stc_channels(n_blades: int = 3) -> list[Channel]:
+    """The blade TMDs' channels of turbine16_tmd runs, ServoDyn's names (module docstring): YQ, then YQD."""
+    what = {"YQ": ("m", "displacement"), "YQD": ("m/s", "velocity")}
+    return [
+        Channel(name := f"BStC1_B{j + 1}_{kind}", unit, f"TMD {label} in blade {j + 1} along yb (ServoDyn {name})")
+        for kind, (unit, label) in what.items()
+        for j in range(n_blades)
+    ]
 
 
 def channel_values(q: dict) -> list:
