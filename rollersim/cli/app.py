@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 import traceback
 import warnings
@@ -98,6 +99,12 @@ def main(argv: list[str] | None = None) -> int:
     (the ``rollersim`` command): a signal after the run ends it at once with the run's status.
     """
     program = argv is None
+    if program:
+        # Before NumPy loads its BLAS: the commands run their own threads beside it (the compiles, the outputs'
+        # thread, lanes, sweeps), and a BLAS spinning on every core against them is slower than one thread:
+        # 3.9 s against 6.8 s for a turbine's set-up checks, 11 s against 16 s for its linearisation at load 5
+        # on 2 cores (measured). An OPENBLAS_NUM_THREADS the user sets wins.
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
     argv = [a for a in argv if a != "--debug"]
