@@ -263,20 +263,16 @@ OPTIONS: dict[str, Option] = {
         choices=("compiled", "vm"),
     ),
     "quick": Option("--quick", "reduced sizes (shorter records, coarser grids), as in CI", action="store_true"),
-    "out": Option("--out", "output folder, written as one set (nothing half-written)", per_command=True),
-    "out_file": Option(
+    "out": Option(
         "--out",
-        "NetCDF file to write",
+        "output folder, written as one set (nothing half-written)",
         per_command=True,
-        variant_of="out",
-        why="the command writes one file",
     ),
-    "out_run": Option(
-        "--out",
-        "file to write: NetCDF, or OpenFAST's text output when it ends in .out",
-        per_command=True,
-        variant_of="out",
-        why="a turbine run writes one file, NetCDF or OpenFAST's .out",
+    "openfast_out": Option(
+        "--openfast-out",
+        "also write turbine.out, OpenFAST's text output (OutFileFmt 1: a Time column, OpenFAST's units) that NREL's "
+        "readers and post-processors load",
+        action="store_true",
     ),
     "csv": Option("--csv", "also write the runs as CSV (a units row below the names)", action="store_true"),
     "write_params": Option(
@@ -490,8 +486,9 @@ def add(parser, *keys: str, **defaults: Any) -> None:
     """Add the options `keys` of `OPTIONS` to `parser` (or an argument group), their defaults in their help.
 
     Keyword arguments give the default of a `per_command` option (``out="rollersim-out"``, or in words
-    ``out_default_text="..."``) or an option's ``choices`` (``benchmark_choices=(...)``); any other option's
-    default is the one of `OPTIONS`.
+    ``out_default_text="..."``), the names of the files a command's ``--out`` folder holds
+    (``out_holds="loads.nc"``, shown in its help), or an option's ``choices`` (``benchmark_choices=(...)``); any
+    other option's default is the one of `OPTIONS`.
     """
     for key in keys:
         o = OPTIONS[key]
@@ -499,6 +496,8 @@ def add(parser, *keys: str, **defaults: Any) -> None:
         choices = defaults.pop(f"{key}_choices", o.choices)
         if f"{key}_default_text" in defaults:  # a per-command default given in words
             o = replace(o, default_text=defaults.pop(f"{key}_default_text"))
+        if f"{key}_holds" in defaults:  # the fixed names of what a per-command --out folder holds
+            o = replace(o, help=f"{o.help}, holding {defaults.pop(f'{key}_holds')}")
         if default is not None and not o.per_command:
             raise ValueError(f"{key} has one default in every command ({o.default!r}); it cannot be changed")
         kwargs: dict[str, Any] = {"help": help_text(o, default)}
@@ -526,3 +525,35 @@ def add(parser, *keys: str, **defaults: Any) -> None:
             alias.rollersim_option = key
     if defaults:
         raise TypeError(f"add() got unknown keywords {sorted(defaults)}")
+
+
+#: Endings of the old single-file ``--out`` of ``loads`` and ``turbine`` (0.1): such a target, unless it is an
+#: existing folder, is taken as that file for this release, with one deprecation line.
+OLD_OUT_FILE_SUFFIXES = (".nc", ".out", ".csv")
+
+
+def names_a_file(out: str | Path) -> bool:
+    """True when ``--out`` names a single file (`OLD_OUT_FILE_SUFFIXES`, not an existing folder): the 0.1 form."""
+    path = Path(out)
+    return path.suffix.lower() in OLD_OUT_FILE_SUFFIXES and not path.is_dir()
+
+
+def old_out_file(out: str | Path, holds: str) -> bool:
+    """True when ``--out`` names a single file, the deprecated form of ``loads`` and ``turbine``, with one warning.
+
+    Parameters
+    ----------
+    out : path
+        The ``--out`` given.
+    holds : str
+        The file the folder form writes in the folder (``"loads.nc"``), named in the warning.
+    """
+    if not names_a_file(out):
+        return False
+    warnings.warn(
+        f"--out {out} (a file) is deprecated: give a folder, --out DIR writes DIR/{holds} "
+        "(the old form is removed in the next release)",
+        FutureWarning,
+        stacklevel=2,
+    )
+    return True

@@ -1,7 +1,9 @@
 """``rollersim turbine``: a coupled run to NetCDF (``rollersim validate turbine`` is a section of `rollersim.cli.app`).
 
 `register(subparsers)` adds the subcommand with ``set_defaults(run=callable(args) -> int)``, the convention of
-`rollersim.cli.app`.
+`rollersim.cli.app`. ``--out DIR`` is a folder, as every command's, written as one set: ``DIR/turbine.nc``
+(`NETCDF`) and, with ``--openfast-out``, ``DIR/turbine.out`` (`OPENFAST`). The 0.1 form ``--out FILE.nc`` (or
+``FILE.out``: OpenFAST's text output) still writes that one file, with a deprecation line.
 """
 
 from __future__ import annotations
@@ -11,6 +13,8 @@ from pathlib import Path
 
 from rollersim.cli import options
 
+#: The files the ``--out`` folder holds: the run as NetCDF, and as OpenFAST's text output with ``--openfast-out``.
+NETCDF, OPENFAST = "turbine.nc", "turbine.out"
 #: Global NetCDF attribute that marks a file as written by `rollersim turbine` (and so replaceable by it).
 COMMAND_ATTR = "rollersim_command"
 #: Channels whose damage-equivalent load the summary prints and the file's attributes hold, with the Wöhler
@@ -19,7 +23,7 @@ DEL_CHANNELS = {"RootMxc1": 10.0, "RootMyc1": 10.0, "TwrBsMyt": 4.0}
 
 
 def _written_by_turbine(path: Path) -> bool:
-    """True when `path` is a file that `rollersim turbine` wrote.
+    """True when `path` is a file that `rollersim turbine` wrote (the deprecated single-file ``--out``).
 
     A NetCDF file whose global attribute says so, or an OpenFAST ``.out`` file whose description line does
     (`rollersim.turbine.result.OPENFAST_SIGNATURE`).
@@ -191,12 +195,12 @@ def _damper(args: argparse.Namespace):
 
 
 def _turbine(args: argparse.Namespace) -> int:
-    from rollersim.core.outputs import output_file  # noqa: PLC0415
     from rollersim.core.progress import Progress  # noqa: PLC0415
     from rollersim.turbine import fatigue, run  # noqa: PLC0415
 
     if args.wind is None and (args.deck is None or args.V0 is not None):
         args.wind = "steady"  # without a deck's InflowWind, or when --V0 asks for a steady wind
+    old_file = _old_out_file(args)
     _check_numbers(args)
     deck = structure = aero = None
     if args.deck is not None:
@@ -206,10 +210,7 @@ def _turbine(args: argparse.Namespace) -> int:
     damper, tuned_to = _damper(args)  # a design the blade cannot hold is refused before the wind is made
     wind = _wind(args, deck, structure, aero)
     n_samples = args.tmax / (args.dt_out or args.dt) + 1
-    with (
-        output_file(args.out, expected_bytes=int(8 * 120 * n_samples), replaceable=_written_by_turbine) as staged,
-        Progress("turbine") as report,
-    ):
+    with _target(args, old_file, int(8 * 120 * n_samples)) as staged, Progress("turbine") as report:
         result = run.turbine(
             wind,
             args.tmax,
@@ -236,10 +237,7 @@ def _turbine(args: argparse.Namespace) -> int:
             ds.attrs[f"DEL_{name}"] = value
             definition = fatigue.describe(DEL_CHANNELS[name], duration)
             ds.attrs[f"DEL_{name}_definition"] = f"{result.units[name]}; {definition}"
-        if str(args.out).lower().endswith(".out"):  # OpenFAST's text output, for NREL's post-processors
-            Path(staged).write_text(result.openfast_text(), encoding="ascii", errors="replace", newline="\n")
-        else:
-            ds.to_netcdf(staged, engine="scipy")
+        written = _write(staged, args, result, ds)
     a = result.attrs
     print(
         f"{a['model']}: {a['wind']}, region {a['region']}, trim {a['trim_rotor_speed_rpm']:.3f} rpm, "
@@ -260,8 +258,43 @@ def _turbine(args: argparse.Namespace) -> int:
         print(f"  damage-equivalent loads: {fatigue.FORMULA}, {fatigue.equivalent_cycles(duration)}")
     for name, value in dels.items():
         print(f"  {name:>10} [{result.units[name]}]: DEL {value:.5g} (m = {DEL_CHANNELS[name]:g})")
-    print(f"wrote {args.out} ({len(result.t)} samples, t = {result.t[0]:g} … {result.t[-1]:g} s)")
+    print(f"wrote {', '.join(map(str, written))} ({len(result.t)} samples, t = {result.t[0]:g} … {result.t[-1]:g} s)")
     return 0
+
+
+def _old_out_file(args: argparse.Namespace) -> bool:
+    """True (one deprecation line) when ``--out`` is the 0.1 single file; refused with ``--openfast-out``."""
+    from rollersim.core.validation import InputError  # noqa: PLC0415
+
+    if args.openfast_out and options.names_a_file(args.out):
+        raise InputError(f"--openfast-out writes {OPENFAST} into a folder: give --out a folder, not {args.out}")
+    return options.old_out_file(args.out, NETCDF)
+
+
+def _target(args: argparse.Namespace, old_file: bool, expected_bytes: int):
+    """The run's output transaction, entered before the run: the folder ``--out``, or the deprecated single file."""
+    from rollersim.core.outputs import OutputSet, output_file  # noqa: PLC0415
+
+    if old_file:
+        return output_file(args.out, expected_bytes=expected_bytes, replaceable=_written_by_turbine)
+    return OutputSet(args.out, command="turbine", expected_bytes=expected_bytes)
+
+
+def _write(staged, args: argparse.Namespace, result, ds) -> list[Path]:
+    """Write the run into `staged` (the `OutputSet`, or the staged single file); the paths it will have."""
+    from rollersim.core.outputs import OutputSet  # noqa: PLC0415
+
+    if isinstance(staged, OutputSet):
+        files = [(staged.path(NETCDF), False)] + ([(staged.path(OPENFAST), True)] if args.openfast_out else [])
+        written = [Path(args.out) / p.name for p, _ in files]
+    else:
+        files, written = [(Path(staged), str(args.out).lower().endswith(".out"))], [Path(args.out)]
+    for path, is_openfast in files:
+        if is_openfast:  # OpenFAST's text output, for NREL's readers and post-processors
+            path.write_text(result.openfast_text(), encoding="ascii", errors="replace", newline="\n")
+        else:
+            ds.to_netcdf(path, engine="scipy")
+    return written
 
 
 def _deck(args: argparse.Namespace):
@@ -320,5 +353,5 @@ def register(subparsers) -> None:
     options.add(s, "deck", "damper", "mass_ratio", "freq_ratio", "mu", "x0", "x0_origin", "friction", "backend")
     aero = s.add_argument_group("aerodynamics (defaults: the NREL 5 MW AeroDyn 15 deck)")
     options.add(aero, "induction", "dbemt", "tau1", "dynamic_stall", "tower_influence")
-    options.add(s, "out_run", out_run="run.nc")
+    options.add(s, "openfast_out", "out", out="rollersim-turbine", out_holds=f"{NETCDF} (and {OPENFAST})")
     s.set_defaults(run=_turbine)

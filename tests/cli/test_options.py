@@ -53,6 +53,31 @@ def test_the_same_dest_has_one_name_default_help_and_type_in_every_command():
                 assert options.OPTIONS[k].why, f"{k}: a variant of {options.OPTIONS[k].variant_of} says why"
 
 
+def test_out_is_an_output_folder_in_every_command():
+    """`--out` was a folder (simulate, sweep, ...) in some commands and a file (loads, turbine) in others."""
+    outs = {c: a for c, a in _actions() if "--out" in a.option_strings}
+    assert {"simulate", "sweep", "loads", "turbine", "paper", "validate", "design", "export-c"} <= set(outs)
+    for command, a in outs.items():
+        # One definition (no variant may give --out another meaning), one dest, a folder named in its help.
+        assert a.rollersim_option == "out", f"{command}: --out is {a.rollersim_option!r}, not the output folder"
+        assert a.dest == "out"
+        assert a.help.startswith(options.OPTIONS["out"].help), f"{command}: {a.help}"
+    assert [k for k, o in options.OPTIONS.items() if o.flag == "--out"] == ["out"]
+
+
+@pytest.mark.parametrize(("out", "old"), [("run.nc", True), ("run.OUT", True), ("loads.csv", True), ("dir", False)])
+def test_the_old_single_file_out_is_recognised_with_one_warning(tmp_path, out, old):
+    target = tmp_path / out
+    if old:
+        with pytest.warns(FutureWarning, match=rf"--out {target} \(a file\) is deprecated: give a folder, --out DIR"):
+            assert options.old_out_file(target, "loads.nc")
+    else:
+        assert not options.old_out_file(target, "loads.nc")
+    # An existing folder is a folder, whatever its name ends in.
+    (tmp_path / "set.nc").mkdir()
+    assert not options.old_out_file(tmp_path / "set.nc", "loads.nc")
+
+
 def test_every_option_has_help_and_shows_its_default():
     hidden = []
     for command, a in _actions():

@@ -37,14 +37,14 @@ def _capture(*args, **kwargs):
 def test_switches_reach_the_run(monkeypatch, tmp_path, argv, expected):
     monkeypatch.setattr(turbine_run, "turbine", _capture)
     CALLS.clear()
-    main(["turbine", "--tmax", "1", "--out", str(tmp_path / "o.nc"), *argv])  # 1: the stand-in's error
+    main(["turbine", "--tmax", "1", "--out", str(tmp_path / "o"), *argv])  # 1: the stand-in's error
     assert CALLS[0]["aero_options"] == expected
 
 
 def test_a_bad_choice_is_refused(monkeypatch, tmp_path, capsys):
     monkeypatch.setattr(turbine_run, "turbine", _capture)
     with pytest.raises(SystemExit) as stop:
-        main(["turbine", "--induction", "steady", "--out", str(tmp_path / "o.nc")])
+        main(["turbine", "--induction", "steady", "--out", str(tmp_path / "o")])
     assert stop.value.code == 2
     assert "--induction: invalid choice: 'steady'" in capsys.readouterr().err
 
@@ -53,19 +53,19 @@ def test_a_damper_the_blade_cannot_hold_is_refused_before_any_work(monkeypatch, 
     monkeypatch.setattr(turbine_run, "turbine", _capture)
     CALLS.clear()
     # 0.5 m0 of the NREL 5 MW mode: a 710-kg steel ball 0.56 m across, in a section 0.54 m thick at 45 m.
-    assert main(["turbine", "--damper", "--mass-ratio", "0.5", "--out", str(tmp_path / "o.nc")]) == 2
+    assert main(["turbine", "--damper", "--mass-ratio", "0.5", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1
     assert err[0].startswith("rollersim: error: damper.r = ")
     assert CALLS == []
-    assert not (tmp_path / "o.nc").exists()
+    assert not (tmp_path / "o").exists()
 
 
 def test_a_heavy_damper_that_fits_warns_in_one_line_and_x0_may_be_from_the_root(monkeypatch, tmp_path, capsys):
     monkeypatch.setattr(turbine_run, "turbine", _capture)
     CALLS.clear()
     argv = ["turbine", "--damper", "--mass-ratio", "0.08", "--x0", "43.5", "--x0-origin", "root"]
-    main([*argv, "--out", str(tmp_path / "o.nc")])  # 1: the stand-in's error
+    main([*argv, "--out", str(tmp_path / "o")])  # 1: the stand-in's error
     warnings_ = [line for line in capsys.readouterr().err.splitlines() if line.startswith("rollersim: warning:")]
     assert len(warnings_) == 1
     assert warnings_[0].startswith("rollersim: warning: damper.m = ")

@@ -38,13 +38,13 @@ def captured(monkeypatch):
 
 
 def _refused(capsys, tmp_path, argv, text):
-    rc = main([*argv, "--out", str(tmp_path / "o.nc")])
+    rc = main([*argv, "--out", str(tmp_path / "o")])
     lines = capsys.readouterr().err.strip().splitlines()
     assert rc == 2
     assert len(lines) == 1, lines
     assert lines[0].startswith("rollersim: error: "), lines
     assert text in lines[0], lines
-    assert not (tmp_path / "o.nc").exists()
+    assert not (tmp_path / "o").exists()
 
 
 def _bts(tmp_path: Path, width: float) -> Path:
@@ -68,7 +68,7 @@ def test_unknown_class_and_options_that_do_not_apply(capsys, tmp_path, captured)
 
 
 def test_turbulent_wind_is_the_iec_field_at_the_default_ti_or_a_class_on_the_rotor_grid(capsys, tmp_path, captured):
-    argv = ["turbine", "--wind", "turbulent", "--seed", "5", "--tmax", "10", "--out", str(tmp_path / "o.nc")]
+    argv = ["turbine", "--wind", "turbulent", "--seed", "5", "--tmax", "10", "--out", str(tmp_path / "o")]
     assert main(argv) == 2
     assert main([*argv, "--class", "B"]) == 2
     [(args, _), (by_class, _)] = captured
@@ -119,7 +119,7 @@ def _inflow(deck: Path, wind_type: int, extra: str = "") -> None:
 
 def test_deck_inflowwind_tmax_and_dt_are_honoured_and_said(capsys, tmp_path, captured, deck):
     _inflow(deck, 1)
-    assert main(["turbine", "--deck", str(deck / FST), "--out", str(tmp_path / "o.nc")]) == 2
+    assert main(["turbine", "--deck", str(deck / FST), "--out", str(tmp_path / "o")]) == 2
     [(args, kwargs)] = captured
     wind = args[0]
     assert isinstance(wind, ShearWind)
@@ -133,7 +133,7 @@ def test_deck_inflowwind_tmax_and_dt_are_honoured_and_said(capsys, tmp_path, cap
     assert not any("TMax" in line or "InflowFile" in line for line in err[1:]), err
     # --wind and --t given: the deck's InflowWind and TMax are not used, one warning line each.
     captured.clear()
-    argv = ["turbine", "--deck", str(deck / FST), "--wind", "steady", "--tmax", "5", "--out", str(tmp_path / "o.nc")]
+    argv = ["turbine", "--deck", str(deck / FST), "--wind", "steady", "--tmax", "5", "--out", str(tmp_path / "o")]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert f"{deck / FST}: TMax = 60 s is not used (the run takes --tmax)" in err
@@ -144,7 +144,7 @@ def test_deck_inflowwind_tmax_and_dt_are_honoured_and_said(capsys, tmp_path, cap
 def test_deck_turbsim_wind_and_an_unsupported_wind_type(capsys, tmp_path, captured, deck):
     write_bts(deck / "w.bts", IECTurbulence(V_hub=14.0, grid=Grid(5, 5, 130.0, 130.0, 90.0), duration=2.0))
     _inflow(deck, 3, '"w.bts"    FileName_BTS   - Name of the Full field wind file to use (.bts)\n')
-    assert main(["turbine", "--deck", str(deck / FST), "--out", str(tmp_path / "o.nc")]) == 2
+    assert main(["turbine", "--deck", str(deck / FST), "--out", str(tmp_path / "o")]) == 2
     wind = captured[0][0][0]
     assert read_bts(deck / "w.bts").path == wind.path
     capsys.readouterr()

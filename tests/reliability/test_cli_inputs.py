@@ -75,9 +75,7 @@ def _run(capsys, argv) -> tuple[int, str]:
 
 def _out(argv, tmp_path) -> list:
     """The --out option of a command that writes, into `tmp_path`."""
-    if argv[0] in ("simulate", "sweep"):
-        return ["--out", tmp_path / "o"]
-    return ["--out", tmp_path / "o.nc"] if argv[0] in ("loads", "turbine") else []
+    return ["--out", tmp_path / "o"] if argv[0] in ("simulate", "sweep", "loads", "turbine") else []
 
 
 def _refused(capsys, tmp_path, argv, *expected) -> str:

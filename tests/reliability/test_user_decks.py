@@ -283,7 +283,7 @@ def _cli(*args: str, timeout: float = CLI_TIMEOUT) -> subprocess.CompletedProces
 @pytest.mark.parametrize(("name", "edit", "field"), CLI_CASES)
 def test_broken_deck_through_the_cli_exits_2_with_one_line(reference_dir, tmp_path, name, edit, field):
     fst = _broken(reference_dir, tmp_path, name, edit)
-    out = tmp_path / "run.nc"
+    out = tmp_path / "run"
     before = _listing(tmp_path)
     proc = _cli("turbine", "--deck", str(fst), "--tmax", "1", "--out", str(out))
     lines = proc.stderr.strip().splitlines()
@@ -338,7 +338,7 @@ def test_cli_warns_once_per_unused_part_after_reading_the_deck(reference_dir, ca
         raise StopError("the run was stopped by the test")
 
     monkeypatch.setattr(run_module, "turbine", stop)
-    rc = cli.main(["turbine", "--deck", str(reference_dir / FST), "--out", str(tmp_path / "o.nc")])
+    rc = cli.main(["turbine", "--deck", str(reference_dir / FST), "--out", str(tmp_path / "o")])
     lines = capsys.readouterr().err.strip().splitlines()
     assert rc == 2
     [(args, kwargs)] = calls  # the run gets the CLI's wind and the deck's structure and blade

@@ -19,12 +19,15 @@ SHORT = {"t": 2.0, "t_settle": 1.0}
 
 
 def test_loads_command_writes_f0_and_channels_with_attributes_and_simulate_reads_it(tmp_path, capsys):
-    path = tmp_path / "loads.nc"
+    out = tmp_path / "loads"
+    path = out / "loads.nc"  # the --out folder holds loads.nc (rollersim.cli.loads.FILE)
     # 20 s + 1 s at dt = 0.01 s are 2100 steps, three chunks of 1024: the progress is printed.
-    argv = ["loads", "--V0", "15", "--ti", "0.1", "--seed", "1", "--tmax", "20", "--t-settle", "1", "--out", str(path)]
+    argv = ["loads", "--V0", "15", "--ti", "0.1", "--seed", "1", "--tmax", "20", "--t-settle", "1", "--out", str(out)]
     assert main(argv) == 0
     cap = capsys.readouterr()
     assert "turbine: 100% 3/3 [" in cap.err, cap.err
+    assert "warning" not in cap.err
+    assert f"wrote {path} (2001 samples" in cap.out
     with xr.open_dataset(path, engine="scipy", decode_times=False) as ds:
         for name in ("f0_1", "f0_2", "f0_3", "f0", "qe1", "RotSpeed", "BldPitch1", "GenPwr"):
             assert name in ds, name
@@ -44,12 +47,24 @@ def test_loads_command_writes_f0_and_channels_with_attributes_and_simulate_reads
     assert rec.t[0] == pytest.approx(1.0, abs=1e-12)  # the turbine's clock: the record starts after t_settle
     assert main(["simulate", "--load", str(path), "--out", str(tmp_path / "o")]) == 0
     assert "load: turbine f0 of blade 1 (V0 = 15 m/s, I = 0.1, seed 1)" in capsys.readouterr().out
-    # A second run replaces its own file; a foreign file is refused before any work.
+    # A second run replaces its own set; a folder holding a file rollersim did not write is refused before work.
     assert main(argv) == 0
-    foreign = tmp_path / "mine.nc"
-    foreign.write_text("not rollersim's")
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "loads.nc").write_text("not rollersim's")
     assert main([*argv[:-1], str(foreign)]) == 2
-    assert foreign.read_text() == "not rollersim's"
+    assert (foreign / "loads.nc").read_text() == "not rollersim's"
+
+
+def test_loads_old_single_file_out_still_writes_that_file_with_one_warning(tmp_path, capsys):
+    old = tmp_path / "old.nc"
+    assert main(["loads", "--tmax", "1", "--t-settle", "0", "--out", str(old)]) == 0
+    err = capsys.readouterr().err
+    assert f"rollersim: warning: --out {old} (a file) is deprecated: give a folder, --out DIR writes DIR/loads.nc" in (
+        err
+    )
+    assert read_load(old).f0.size == 101  # the file itself, as 0.1 wrote it
+    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == ["old.nc"]
 
 
 def test_cache_location_is_the_cache_dir():

@@ -126,7 +126,7 @@ def test_a_turbine_loads_design_is_refused_before_its_loads_or_linearisation(arg
     monkeypatch.setattr(aeroelastic, "linearize", lambda *a, **k: pytest.fail("linearised before the check"))
     monkeypatch.setattr(rd, "turbine_reduced", lambda *a, **k: pytest.fail("made the loads before the check"))
     monkeypatch.setattr(run, "turbine", lambda *a, **k: pytest.fail("ran the turbine before the check"))
-    out = ["--out", str(tmp_path / ("o.nc" if argv[0] == "turbine" else "o"))] if argv[0] != "optimize" else []
+    out = ["--out", str(tmp_path / "o")] if argv[0] != "optimize" else []
     assert main([*argv, *out]) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1, err  # one line, no compile notice before it

@@ -149,25 +149,27 @@ def _cli(argv):
 
 
 def test_cli_writes_a_netcdf_that_simulate_reads(tmp_path):
-    out = tmp_path / "run.nc"
+    out = tmp_path / "run"
     assert _cli(["turbine", "--wind", "steady", "--V0", "15", "--tmax", "1", "--t-settle", "0", "--out", str(out)]) == 0
-    with xr.open_dataset(out, engine="scipy") as ds:
+    assert sorted(p.name for p in out.iterdir()) == [".rollersim-output.json", "turbine.nc"]  # no .out unless asked
+    with xr.open_dataset(out / "turbine.nc", engine="scipy") as ds:
         assert ds["RotSpeed"].attrs["units"] == "rpm"
         assert ds.attrs[cli.COMMAND_ATTR] == "turbine"
         assert {"f0", "f0_1", "f0_2", "f0_3", "qe1", "GenPwr"} <= set(ds.variables)
-    load = rollersim.read_load(out)
+    load = rollersim.read_load(out / "turbine.nc")
     assert load.f0.size == 101
-    # A second run replaces its own file; a file rollersim did not write is refused, and left as it was.
+    # A second run replaces its own set; a folder holding a file rollersim did not write is refused, as it was.
     assert _cli(["turbine", "--tmax", "1", "--t-settle", "0", "--out", str(out)]) == 0
-    foreign = tmp_path / "notes.nc"
-    foreign.write_bytes(b"mine")
-    with pytest.raises(OutputError, match="not written by rollersim"):
+    foreign = tmp_path / "notes"
+    foreign.mkdir()
+    (foreign / "turbine.nc").write_bytes(b"mine")
+    with pytest.raises(OutputError, match="holds files rollersim did not write"):
         _cli(["turbine", "--tmax", "1", "--t-settle", "0", "--out", str(foreign)])
-    assert foreign.read_bytes() == b"mine"
+    assert (foreign / "turbine.nc").read_bytes() == b"mine"
 
 
 def test_cli_bad_input_writes_nothing(tmp_path):
-    out = tmp_path / "run.nc"
+    out = tmp_path / "run"
     with pytest.raises(InputError, match="V0"):
         _cli(["turbine", "--V0", "-1", "--out", str(out)])
     assert not out.exists()
@@ -201,18 +203,18 @@ def test_cli_runs_an_openfast_deck_and_refuses_one_missing_a_field(reference_dir
 
     deck = tmp_path / "deck"
     shutil.copytree(reference_dir, deck)
-    out = tmp_path / "deck.nc"
+    out = tmp_path / "deck-run"
     # The deck's DT and the default wind's shear are set to those of the API run it is compared with.
     argv = ["turbine", "--tmax", "0.5", "--t-settle", "0", "--dt", "0.01", "--shear", "0"]
     argv += ["--deck", str(deck / "NREL-5MW.fst")]
     assert _cli([*argv, "--out", str(out)]) == 0
     shipped = run.turbine(V0, 0.5, t_settle=0.0)
-    with xr.open_dataset(out, engine="scipy") as ds:
+    with xr.open_dataset(out / "turbine.nc", engine="scipy") as ds:
         # The shipped data are this deck's, parsed (tests/turbine/test_deck.py): the same run to rounding.
         np.testing.assert_allclose(ds["RotThrust"].values, shipped["RotThrust"], rtol=1e-9)
     ed = deck / "NRELOffshrBsline5MW_Onshore_ElastoDyn.dat"
     ed.write_text("".join(line for line in ed.read_text().splitlines(True) if "NacMass" not in line))
-    bad = tmp_path / "bad.nc"
+    bad = tmp_path / "bad"
     with pytest.raises(InputError, match="NacMass"):
         _cli([*argv, "--out", str(bad)])
     assert not bad.exists()
@@ -436,18 +438,37 @@ def test_openfast_text_output_is_read_back_by_openfast_io(steady, tmp_path):
         np.testing.assert_allclose(out.data[:, j], steady[name], rtol=6e-8, atol=1e-300, err_msg=name)
 
 
-def test_cli_writes_an_openfast_out_file_and_replaces_only_its_own(tmp_path):
-    out = tmp_path / "run.out"
-    assert _cli(["turbine", "--t", "1", "--t-settle", "0", "--out", str(out)]) == 0
+def test_cli_writes_an_openfast_out_file_beside_the_netcdf_that_openfast_io_reads(tmp_path):
+    from openfast_io.FAST_output_reader import FASTOutputFile  # noqa: PLC0415  (NREL's reader of .out files)
+
+    out = tmp_path / "run"
+    assert _cli(["turbine", "--tmax", "1", "--t-settle", "0", "--openfast-out", "--out", str(out)]) == 0
+    text = FASTOutputFile(str(out / "turbine.out"))
+    names = text.info["attribute_names"]
+    assert names[0] == "Time"
+    with xr.open_dataset(out / "turbine.nc", engine="scipy") as ds:
+        # The same run in both files: %.7e keeps 8 significant digits, a relative rounding of at most 5e-8.
+        np.testing.assert_allclose(text.data[:, 0], ds["t"].values, rtol=6e-8)
+        for name in ("RotSpeed", "RootMxc1"):
+            np.testing.assert_allclose(text.data[:, names.index(name)], ds[name].values, rtol=6e-8, err_msg=name)
+
+
+def test_cli_old_single_file_out_still_writes_that_file_and_replaces_only_its_own(tmp_path):
+    out = tmp_path / "run.out"  # the 0.1 form: a file, OpenFAST's text output by its suffix
+    with pytest.warns(FutureWarning, match=r"\(a file\) is deprecated: give a folder, --out DIR writes DIR/turbine.nc"):
+        assert _cli(["turbine", "--t", "1", "--t-settle", "0", "--out", str(out)]) == 0
     lines = out.read_text().splitlines()
     assert lines[6].startswith("Time\t")
     assert len(lines) == 8 + 101
-    assert _cli(["turbine", "--t", "1", "--t-settle", "0", "--out", str(out)]) == 0  # its own file: replaced
+    with pytest.warns(FutureWarning):
+        assert _cli(["turbine", "--t", "1", "--t-settle", "0", "--out", str(out)]) == 0  # its own file: replaced
     foreign = tmp_path / "openfast.out"
     foreign.write_text("an OpenFAST run of mine\n")
-    with pytest.raises(OutputError, match="not written by rollersim"):
+    with pytest.warns(FutureWarning), pytest.raises(OutputError, match="not written by rollersim"):
         _cli(["turbine", "--t", "1", "--t-settle", "0", "--out", str(foreign)])
     assert foreign.read_text() == "an OpenFAST run of mine\n"
+    with pytest.raises(InputError, match=r"--openfast-out writes turbine\.out into a folder"):
+        _cli(["turbine", "--openfast-out", "--out", str(tmp_path / "x.nc")])
 
 
 # --- parameter lanes (run_lanes) -----------------------------------------------------------------------------
