@@ -154,17 +154,18 @@ INSTALLED = "python3 -m pip install -e ."
 #: (--freq-ratio, --mu, --mass-ratio, and a given --start), --quick, fewer repetitions or rows, one study
 #: (--only). `test_readme_commands_are_resized_only_in_their_size` checks that nothing else differs.
 #: ROLLERSIM_FULL=1 runs every command as written. The reduced records and grids are those other tests use
-#: (tests/turbine/test_loads.py's 2 s after 1 s of start-up, tests/turbine/test_run.py's 1-s turbine runs, the
-#: coupled snippet's 5-s 2 x 2 grid), so that their cached loads and compiled models are reused.
+#: (tests/turbine/test_loads.py's loads of 2 s after 1 s of start-up and its `simulate --tmax 3`,
+#: tests/turbine/test_run.py's 1-s turbine runs, the coupled snippet's 5-s 2 x 2 grid), so that their cached
+#: loads and compiled models are reused.
 RESIZE_COMMANDS = {
-    "simulate": "simulate --tmax 2",
+    "simulate": "simulate --tmax 3",
     "loads --V0 15 --ti 0.1 --seed 1 --tmax 600 --out loads/": "loads --V0 15 --ti 0.1 --seed 1 --tmax 2 --t-settle 1 "
     "--out loads/",
     "loads --turbulence paper --ti 0.1 --out loads-paper/": "loads --turbulence paper --ti 0.1 --tmax 2 --t-settle 1 "
     "--out loads-paper/",
     "loads --wind 90m_15mps.bts --out loads-bts/": "loads --wind 90m_15mps.bts --tmax 2 --t-settle 1 --out loads-bts/",
     "simulate --V0 20 --ti 0.15 --seed 2": "simulate --V0 20 --ti 0.15 --seed 2 --tmax 3",
-    "simulate --reduced-model paper --f0-part aero": "simulate --reduced-model paper --f0-part aero --tmax 2",
+    "simulate --reduced-model paper --f0-part aero": "simulate --reduced-model paper --f0-part aero --tmax 3",
     "turbine --wind steady --V0 15 --tmax 200 --out run/": "turbine --wind steady --V0 15 --tmax 1 --t-settle 0 "
     "--out run/",
     "turbine --V0 15 --tmax 200 --openfast-out --out run-of/": "turbine --V0 15 --tmax 1 --t-settle 0 --openfast-out "
