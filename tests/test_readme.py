@@ -297,6 +297,7 @@ def dask_cluster(readme_folder):
     """README's ``dask scheduler`` and ``dask worker`` lines run, on 127.0.0.1 and a free port for HOST:8786."""
     import socket  # noqa: PLC0415
     import subprocess  # noqa: PLC0415
+    import sys  # noqa: PLC0415
     import time  # noqa: PLC0415
 
     with socket.socket() as s:
@@ -310,7 +311,8 @@ def dask_cluster(readme_folder):
         run += " --host 127.0.0.1" if scheduler else ""
         run = run if _full() else run.replace("--nworkers 2", "--nworkers 1")
         quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
-        procs.append(subprocess.Popen(run.split(), cwd=readme_folder, **quiet))
+        # `dask` as this interpreter's module: the dask of this environment, whatever the PATH holds.
+        procs.append(subprocess.Popen([sys.executable, "-m", *run.split()], cwd=readme_folder, **quiet))
         deadline = time.monotonic() + 60
         while scheduler:
             try:
