@@ -175,6 +175,7 @@ RESIZE_COMMANDS = {
     "turbine --wind 90m_15mps.bts --out run-bts/": "turbine --wind 90m_15mps.bts --tmax 1 --t-settle 0 --out run-bts/",
     "turbine --damper --mass-ratio 0.02 --out damped/": "turbine --damper --mass-ratio 0.02 --tmax 1 --t-settle 0 "
     "--out damped/",
+    "turbine --damper --family tmd --out tmd/": "turbine --damper --family tmd --tmax 1 --t-settle 0 --out tmd/",
     "turbine --deck path/NREL-5MW.fst --out mine/": "turbine --deck path/NREL-5MW.fst --tmax 1 --t-settle 0 "
     "--out mine/",
     "sweep --preset paper --mass-ratio 0.01,0.02,0.03,0.04 --x0 45 --freq-ratio 0.85:1.05:41 --mu 0:0.08:41 "
@@ -231,6 +232,7 @@ WRITES = {
     "turbine --wind turbulent --class A --seed 3 --out run-A/": ("run-A/turbine.nc",),
     "turbine --wind 90m_15mps.bts --out run-bts/": ("run-bts/turbine.nc",),
     "turbine --damper --mass-ratio 0.02 --out damped/": ("damped/turbine.nc",),
+    "turbine --damper --family tmd --out tmd/": ("tmd/turbine.nc",),
     "turbine --deck path/NREL-5MW.fst --out mine/": ("mine/turbine.nc",),
     "sweep --preset paper --mass-ratio 0.01,0.02,0.03,0.04 --x0 45 --freq-ratio 0.85:1.05:41 --mu 0:0.08:41 "
     "--load synthetic --out fig7": ("fig7",),
