@@ -183,7 +183,8 @@ class _Scalar(ca.Callback):
 
     def value(self, u) -> tuple[float, np.ndarray]:
         """Value and gradient in the scaled variables u ∈ [0, 1]."""
-        e = self.ev(self.lo + self.span * np.asarray(u, dtype=float).ravel())
+        # IPOPT relaxes the bounds by its bound_relax_factor (1e-8): a μ of −8e-18 at the lower bound is 0.
+        e = self.ev(self.lo + self.span * np.clip(np.asarray(u, dtype=float).ravel(), 0.0, 1.0))
         if self.which == "eta":
             return self.scale * e.eta, self.scale * e.grad_eta * self.span
         return self.scale * e.theta_max, self.scale * e.grad_theta_max * self.span

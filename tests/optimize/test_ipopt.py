@@ -146,3 +146,18 @@ def test_the_package_is_the_entry_point():
     assert opt.method == "grid"
     assert opt.evaluations == 9 + 2
     assert rollersim.optimize.sweep.TASK_CASES > 0  # the subpackage's modules stay reachable
+
+
+def test_ipopts_relaxed_bounds_never_reach_the_design():
+    """IPOPT evaluates up to its bound_relax_factor outside the bounds: a μ of −8e-18 failed the range check."""
+    seen = []
+
+    class Recorder:
+        def __call__(self, z):
+            seen.append(np.array(z))
+            return type("E", (), {"eta": 0.0, "grad_eta": np.zeros(2)})()
+
+    lo, span = np.array([0.85, 0.0]), np.array([0.2, 0.08])
+    f = ipopt._Scalar("probe", Recorder(), lo, span, "eta", 1.0)
+    f.value(np.array([-1e-16, 1.0 + 1e-9]))
+    assert seen[0].tolist() == [0.85, 0.08]  # the bounds exactly, not beyond them
