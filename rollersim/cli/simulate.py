@@ -252,8 +252,11 @@ def run(args: argparse.Namespace) -> int:
             layout=args.layout, r=args.r, alpha=args.alpha, R0=args.R0,
         )  # fmt: skip
         from rollersim.turbine.loads import prefetch  # noqa: PLC0415
+        from rollersim.turbine.reduced import prefetch_coupled_edge  # noqa: PLC0415
 
-        prefetch(spec)  # the loads' C compiles, beside the linearisation that the blade needs
+        # The linearisation that the blade needs, in a process of its own, and the loads' C compiles beside it.
+        prefetch_coupled_edge(spec.V0)
+        prefetch(spec)
         blade = consistent_blade(spec.V0, x0=args.x0, x0_origin=args.x0_origin)
     elif reduced is not None:
         blade = reduced.blade(args.x0, args.x0_origin)

@@ -24,6 +24,7 @@ The linearisation takes about 8 s (its settling run in the VM, no compile); `cou
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import json
@@ -125,6 +126,55 @@ def _from_linearization(lin, c) -> CoupledEdge:
     )
 
 
+def _edge_path(V0: float, n_azimuth: int | None, t_settle: float | None) -> Path:
+    """The cache entry of `coupled_edge` (V0, n_azimuth, t_settle), defaults resolved."""
+    from rollersim.core.artefacts import cache_dir  # noqa: PLC0415
+    from rollersim.turbine import aeroelastic as ae  # noqa: PLC0415
+
+    n_azimuth = ae.N_AZIMUTH if n_azimuth is None else int(n_azimuth)
+    t_settle = ae.T_SETTLE_LIN if t_settle is None else float(t_settle)
+    return cache_dir() / "reduced" / f"{_key(V0, n_azimuth, t_settle)}.json"
+
+
+#: cache entry → the Future of the subprocess computing it (`prefetch_coupled_edge`).
+_EDGE_JOBS: dict[Path, object] = {}
+_EDGE_POOL: list = []  # the thread that waits for those subprocesses, made by the first prefetch
+_EDGE_CHILD = (
+    "import sys; sys.path.insert(0, sys.argv[1]); from rollersim.turbine.reduced import coupled_edge; "
+    "coupled_edge(float(sys.argv[2]), n_azimuth=int(sys.argv[3]), t_settle=float(sys.argv[4]))"
+)
+#: The longest a prefetched linearisation may take (s): it takes about 8 s on an idle core.
+_EDGE_TIMEOUT_S = 1800.0
+
+
+def prefetch_coupled_edge(V0: float, *, n_azimuth: int | None = None, t_settle: float | None = None) -> None:
+    """Start `coupled_edge` in a subprocess unless it is cached; the call of `coupled_edge` then waits for it.
+
+    In CasADi's VM the linearisation holds the GIL for seconds, which the loads' compile threads (their graphs)
+    and their run need beside it: a process of its own runs it truly alongside. It writes the cache entry that
+    `coupled_edge` reads; should it fail, `coupled_edge` computes the entry itself and reports the error.
+    """
+    import concurrent.futures  # noqa: PLC0415
+    import subprocess  # noqa: PLC0415
+    import sys  # noqa: PLC0415
+
+    from rollersim.core import interrupt  # noqa: PLC0415
+    from rollersim.turbine import aeroelastic as ae  # noqa: PLC0415
+
+    path = _edge_path(V0, n_azimuth, t_settle)
+    if path.is_file() or path in _EDGE_JOBS:
+        return
+    n_azimuth = ae.N_AZIMUTH if n_azimuth is None else int(n_azimuth)
+    t_settle = ae.T_SETTLE_LIN if t_settle is None else float(t_settle)
+    package_root = str(Path(__file__).resolve().parents[2])  # this rollersim, whatever the child's sys.path
+    argv = [sys.executable, "-c", _EDGE_CHILD, package_root, repr(float(V0)), str(n_azimuth), repr(t_settle)]
+    if not _EDGE_POOL:
+        _EDGE_POOL.append(concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="rollersim-linearize"))
+    _EDGE_JOBS[path] = _EDGE_POOL[0].submit(
+        interrupt.run_process, argv, timeout=_EDGE_TIMEOUT_S, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+
+
 @functools.lru_cache(maxsize=32)
 def coupled_edge(V0: float = 15.0, *, n_azimuth: int | None = None, t_settle: float | None = None) -> CoupledEdge:
     """The coupled edgewise mode at steady wind `V0` (m/s), from the aeroelastic linearisation, cached on disk.
@@ -137,15 +187,18 @@ def coupled_edge(V0: float = 15.0, *, n_azimuth: int | None = None, t_settle: fl
         Of `rollersim.turbine.aeroelastic.linearize` (defaults its own). 2 azimuths change the whirls'
         rotating-frame damping ratio by 3e-4 relative (`rollersim.turbine.aeroelastic.N_AZIMUTH`).
     """
-    from rollersim.core.artefacts import cache_dir  # noqa: PLC0415
     from rollersim.core.outputs import output_file  # noqa: PLC0415
     from rollersim.turbine import aeroelastic as ae  # noqa: PLC0415
     from rollersim.turbine import run  # noqa: PLC0415
 
     run.check_wind_speed("V0", V0)
+    path = _edge_path(V0, n_azimuth, t_settle)
     n_azimuth = ae.N_AZIMUTH if n_azimuth is None else int(n_azimuth)
     t_settle = ae.T_SETTLE_LIN if t_settle is None else float(t_settle)
-    path = cache_dir() / "reduced" / f"{_key(V0, n_azimuth, t_settle)}.json"
+    job = _EDGE_JOBS.pop(path, None)
+    if job is not None:  # a prefetch under way: its entry, or (it failed) the computation here
+        with contextlib.suppress(Exception):
+            job.result()
     try:
         return CoupledEdge(**json.loads(path.read_text()))
     # A missing, truncated or foreign entry is computed again (and replaced): the cache is rollersim's own.
@@ -300,9 +353,9 @@ def turbine_reduced(
 
     _check(model, DEFAULT_PART if part is None else part)  # before the load is generated
     if model == "consistent" and spec.wind_file is None:
-        # The linearisation (CasADi's VM) beside the loads' C compiles, not after them.
+        # The linearisation (a process of its own) beside the loads' C compiles and run, not after them.
+        prefetch_coupled_edge(float(spec.V0))
         prefetch(spec)
-        coupled_edge(float(spec.V0))
     return reduced_inputs(cached_loads(spec, progress=progress), model=model, part=part, preset=preset)
 
 

@@ -36,6 +36,7 @@ def edge(monkeypatch):
         m0=1419.67, c0=95.10, k0=69866.0,
     )  # fmt: skip
     monkeypatch.setattr(rd, "coupled_edge", lambda V0, **kw: fixed)
+    monkeypatch.setattr(rd, "prefetch_coupled_edge", lambda V0, **kw: None)  # nor its subprocess
     return fixed
 
 
@@ -133,3 +134,33 @@ def test_a_turbine_loads_design_is_refused_before_its_loads_or_linearisation(arg
     assert err[0].startswith("rollersim: error: ")
     assert field in err[0]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_prefetched_linearisation_is_the_one_computed_here(tmp_path, monkeypatch):
+    """`prefetch_coupled_edge` runs `coupled_edge` in a subprocess that writes its cache entry; the call here then
+    reads it (the in-process linearisation is never run) and it equals what this process computes itself."""
+    from rollersim.turbine import aeroelastic  # noqa: PLC0415
+
+    monkeypatch.setenv("ROLLERSIM_CACHE", str(tmp_path / "cache"))
+    args = {"n_azimuth": 2, "t_settle": 2.0}  # a short settling: the figures only need to be the same, not converged
+    rd.prefetch_coupled_edge(14.0, **args)
+    linearize = aeroelastic.linearize
+    with monkeypatch.context() as m:
+        m.setattr(aeroelastic, "linearize", lambda *a, **k: pytest.fail("linearised here, not in the subprocess"))
+        child = rd.coupled_edge(14.0, **args)
+    assert rd._edge_path(14.0, **args).is_file()
+    rd._edge_path(14.0, **args).unlink()
+    rd.coupled_edge.cache_clear()
+    monkeypatch.setattr(aeroelastic, "linearize", linearize)
+    assert rd.coupled_edge(14.0, **args) == child  # the same arithmetic in either process, to the bit
+
+
+def test_a_failed_prefetch_is_computed_here(tmp_path, monkeypatch):
+    import sys  # noqa: PLC0415
+
+    monkeypatch.setenv("ROLLERSIM_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(sys, "executable", str(tmp_path / "no-python"))  # the subprocess cannot start
+    rd.prefetch_coupled_edge(13.0, n_azimuth=2, t_settle=2.0)
+    edge = rd.coupled_edge(13.0, n_azimuth=2, t_settle=2.0)
+    assert edge.wind_speed == 13.0
+    assert rd._edge_path(13.0, 2, 2.0).is_file()
