@@ -1,4 +1,8 @@
-"""``rollersim design``: a roller for a turbine over its wind climate (`rollersim.studies.climate_design`)."""
+"""``rollersim design``: a damper for a turbine over its wind climate (`rollersim.studies.climate_design`).
+
+A roller (``--family ball|cylinder|flywheel``) or a linear TMD (``--family tmd``); the other kind is designed
+beside it at the same mass and position and the two are compared at every wind bin.
+"""
 
 from __future__ import annotations
 
@@ -44,7 +48,7 @@ def spec_from_args(args: argparse.Namespace):
                        ("linearize",) * 2):  # fmt: skip
         if getattr(args, dest) is not None:
             sizes[name] = getattr(args, dest)
-    for dest in ("freq_ratio", "mu"):
+    for dest in ("freq_ratio", "mu", "damping_ratio"):
         if getattr(args, dest) is not None:
             sizes[dest] = _values(f"--{dest.replace('_', '-')}", getattr(args, dest))
     common = {
@@ -85,16 +89,23 @@ def run(args: argparse.Namespace) -> int:
     summary = result.summary()
     d = summary["design"]
     red, ver = summary["reduced_model_objectives"], summary["turbine16_objectives"]
-    print(f"design of a {d['family']} roller for {summary['turbine']}, {spec.climate.label}")
-    print(
-        f"  m = {d['m_kg']:.4g} kg (m/m0 {d['mass_ratio']:g}) at x0 = {d['x0_m']:g} m: r = {d['r_m']:.4g} m, "
-        f"R = {d['R_m']:.4g} m, Re = {d['Re_m']:.4g} m, mu required {d['mu_required']:.4g}, "
-        f"omega_d/omega0 = {d['freq_ratio_rated']:.4g} at rated speed"
-    )
-    print(
-        f"  arc needed +-{d['arc_needed_rad']:.3g} rad, fits +-{d['arc_fits_rad']:.3g} rad; "
-        + ("admissible" if d["admissible"] else "NOT admissible: " + "; ".join(d["not_admissible_because"]))
-    )
+    verdict = "admissible" if d["admissible"] else "NOT admissible: " + "; ".join(d["not_admissible_because"])
+    if d["family"] == cd.TMD:
+        print(f"design of a linear TMD for {summary['turbine']}, {spec.climate.label}")
+        print(
+            f"  m = {d['m_kg']:.4g} kg (m/m0 {d['mass_ratio']:g}) at x0 = {d['x0_m']:g} m: k = {d['k_N_per_m']:.5g} "
+            f"N/m, c = {d['c_N_s_per_m']:.4g} N s/m, omega_t/omega_ref = {d['freq_ratio_rated']:.4g} and damping "
+            f"ratio {d['damping_ratio_rated']:.4g} at rated speed; stroke +-{_fmt(d['stroke_max_m'], '.3g')} m; "
+            + verdict
+        )
+    else:
+        print(f"design of a {d['family']} roller for {summary['turbine']}, {spec.climate.label}")
+        print(
+            f"  m = {d['m_kg']:.4g} kg (m/m0 {d['mass_ratio']:g}) at x0 = {d['x0_m']:g} m: r = {d['r_m']:.4g} m, "
+            f"R = {d['R_m']:.4g} m, Re = {d['Re_m']:.4g} m, mu required {d['mu_required']:.4g}, "
+            f"omega_d/omega_ref = {d['freq_ratio_rated']:.4g} at rated speed"
+        )
+        print(f"  arc needed +-{d['arc_needed_rad']:.3g} rad, fits +-{d['arc_fits_rad']:.3g} rad; " + verdict)
     for tag, ev in (("reduced model", red), ("turbine16", ver)):
         if ev is None:
             continue
@@ -103,7 +114,14 @@ def run(args: argparse.Namespace) -> int:
             f"{_fmt(ev['lifetime_DEL_without_kNm'])} -> {_fmt(ev['lifetime_DEL_with_kNm'])} kN m, expected edge-band "
             f"reduction {_fmt(100 * (ev['expected_edge_band_reduction'] or math.nan), '.1f')} %"
         )
-    print(f"  reduced model: {cd.REDUCED_MODEL}")
+    comp = summary["roller_vs_tmd"]
+    print(
+        f"  roller vs TMD (same m and x0, each at its optimum): lifetime damage with/without "
+        f"{_fmt(comp['roller']['lifetime_damage_ratio'])} vs {_fmt(comp['tmd']['lifetime_damage_ratio'])}, expected "
+        f"edge-band reduction {_pct(comp['roller']['expected_edge_band_reduction'])} vs "
+        f"{_pct(comp['tmd']['expected_edge_band_reduction'])}"
+    )
+    print(f"  reduced model: {summary['reduced_model']}")
     total = sum(result.phases.values())
     print(
         "  phases: "
@@ -117,6 +135,10 @@ def _fmt(v, spec: str = ".4g") -> str:
     return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
 
 
+def _pct(v) -> str:
+    return "n/a" if v is None else f"{100 * v:.1f} %"
+
+
 def _expected_bytes(spec, ctx) -> int:
     """loads.nc (4 channels per record), landscape.nc, the figures."""
     n = ctx.centres.size * spec.seeds * (spec.t / spec.dt + 1)
@@ -127,13 +149,15 @@ def register(subparsers) -> None:
     """Add the command to `subparsers`."""
     d = subparsers.add_parser(
         "design",
-        help="a roller for your turbine over its wind climate: lifetime fatigue, buildable, checked in turbine16",
-        description="Generate a power-production fatigue set (IEC 61400-1 DLC 1.2 style), optimise the roller for "
-        "the lifetime root-moment damage or the expected edge-band reduction, check that it fits in the blade, "
-        "verify it in turbine16 at every wind bin.",
+        help="a roller or TMD for your turbine over its wind climate: lifetime fatigue, buildable, side by side",
+        description="Generate a power-production fatigue set (IEC 61400-1 DLC 1.2 style), optimise the damper for "
+        "the lifetime root-moment damage or the expected edge-band reduction on the consistent reduced model, "
+        "check that it fits in the blade, design the other kind (roller or linear TMD) of the same mass and "
+        "position beside it, verify a roller in turbine16 at every wind bin.",
     )
     options.add(d, "deck", "iec_class", "design_class", "weibull", "bin_table", "family", "x0_design")
     options.add(d, "mass_ratio_design", "mass_budget", "design_objective", "arc", "bin_width", "seeds", "tmax_design")
-    options.add(d, "dt", "freq_ratio_design", "mu_design", "refine", "verify_seeds", "linearize", "quick")
+    options.add(d, "dt", "freq_ratio_design", "mu_design", "damping_ratio_design", "refine", "verify_seeds")
+    options.add(d, "linearize", "quick")
     options.add(d, "scheduler", "workers", "no_progress", "out", out="rollersim-design")
     d.set_defaults(run=run)

@@ -346,7 +346,11 @@ OPTIONS: dict[str, Option] = {
     "bin_table": Option(
         "--bin-table", "a site's bin table: a CSV of rows V (m/s), probability", metavar="CSV", default_text="none"
     ),
-    "family": Option("--family", "roller family: ball, cylinder or flywheel", default="ball"),
+    "family": Option(
+        "--family",
+        "damper family: ball, cylinder or flywheel roller, or tmd (a linear tuned mass damper)",
+        default="ball",
+    ),
     "x0_design": Option(
         "--x0",
         f"damper position(s) from the hub centre (m), {_GRID}",
@@ -388,13 +392,21 @@ OPTIONS: dict[str, Option] = {
     ),
     "freq_ratio_design": Option(
         "--freq-ratio",
-        f"omega_d/omega0 values (-) at rated rotor speed, {_GRID}",
+        f"omega/omega_ref values (-) of the damper at rated rotor speed (omega_ref: the coupled edgewise "
+        f"frequency), {_GRID}",
         default_text="0.85:1.15:7",
         variant_of="freq_ratio",
         why="a design's grid axis, at rated speed",
     ),
     "mu_design": Option(
         "--mu", f"mu values (-), {_GRID}", default_text="0:0.09:7", variant_of="mu", why="a design's grid axis"
+    ),
+    "damping_ratio_design": Option(
+        "--damping-ratio",
+        f"TMD damping ratios c/(2 m omega_t) (-) at rated rotor speed, {_GRID}",
+        default_text="0.02:0.2:7",
+        variant_of="damping_ratio",
+        why="a design's grid axis (the TMD's), beside Den Hartog's tuning",
     ),
     "refine": Option("--refine", "Nelder-Mead evaluations after the grid", type=int, default_text="12, --quick 6"),
     "verify_seeds": Option(

@@ -1,32 +1,49 @@
-"""`design`: a roller damper for a turbine over its wind climate, optimised for the lifetime and verified in turbine16.
+"""`design`: a damper for a turbine over its wind climate, optimised for the lifetime, beside the other kind.
+
+The damper is a roller (ball, cylinder or flywheel: `rollersim.blade.buildability`) or a linear tuned mass damper
+(``tmd``: `rollersim.blade.params.LinearTMD`, the model ``blade_tmd``). Whatever the family chosen, the design also
+optimises the other kind (a TMD beside a roller; the default roller family, a ball, beside a TMD) at the chosen
+design's mass and position, each at its own optimum, and puts the two side by side at every wind bin.
 
 The phases (each timed, `DesignResult.phases`):
 
-1. **loads**: the power-production fatigue set (IEC 61400-1 Ed. 3, Table 2, DLC 1.2): turbine13 in the normal
+1. **coupled modes**: the consistent reduced model's blade at every bin centre: the coupled edgewise mode of the
+   aeroelastic linearisation (`rollersim.turbine.reduced.coupled_edge`, cached on disk; `quick` and the full
+   design linearise at `LINEARIZATION` points). The shipped NREL 5 MW only: a user's deck takes the open-loop
+   model `REDUCED_MODEL_DECK` instead.
+2. **loads**: the power-production fatigue set (IEC 61400-1 Ed. 3, Table 2, DLC 1.2): turbine13 in the normal
    turbulence model (clause 6.3.1.3) of the climate's turbulence class at the centre of every wind bin from
    cut-in to cut-out (`rollersim.wind.climate.design_bins`), `seeds` seeds per bin, `t` s each, cached by the
    hash of what each depends on (`rollersim.turbine.loads.cached_loads`: a killed design resumes where it
    stopped), on local threads or on a Dask cluster.
-2. **reduced model**: every design of the grid (position x0, mass, ωd/ω0 at rated rotor speed, μ) on every
-   record, on the 2-DOF blade-roller model at the bin's trimmed rotor speed, driven by the record's aerodynamic
-   edgewise load f0aero_1 (`REDUCED_MODEL`). A built roller keeps its track (Re) at every wind speed, so its
-   frequency ωd = √(x0 Ω²/Re) (eq. 24) follows the rotor speed: the tuning is set at rated speed and detunes
-   below it. The in-plane root moment with the damper is the turbine13 record's RootMxc1 with its edgewise-band
-   part passed through the reduced model's transfer function from the undamped to the damped edgewise motion
-   (`damper_transfer`: both driven by the same load, q_with = H q_without), plus the roller's weight moment
-   (`weight_direction`). The objective is the lifetime Miner sum of that
-   moment (m = 10, 20 years, `rollersim.turbine.lifetime`) relative to the blade without the damper, or the
-   expected edge-band reduction of q (probability-weighted over the bins); the best admissible cell of the
-   grid is refined by Nelder–Mead.
-3. **verification**: the chosen roller in turbine16 at every bin (the first `verify_seeds` seeds), against
-   turbine13 on the same wind: RootMxc1's DEL and the edge-band std of IPDefl1.
-4. **linearisation**: the edgewise modes' aeroelastic damping with and without the damper at three bin centres
-   (`LINEARIZED_SPEEDS`; `rollersim.turbine.aeroelastic.linearize`, the shipped NREL 5 MW only), cached.
+3. **reduced model**: every design of the grid (position x0, mass, tuning ω/ω_ref at rated rotor speed, and μ of
+   a roller or the damping ratio ζt of a TMD) on every record, on the consistent reduced model of the record
+   (`REDUCED_MODEL`, `rollersim.turbine.reduced.reduced_inputs`): the turbine's blade at the bin's coupled
+   edgewise mode (c_a, k_a in the loop), driven by the record's excitation f_exc
+   (`rollersim.turbine.channels.EXCITATION_DEFINITION`), from the record's initial edgewise state. The tuning
+   refers to ω_ref, the coupled rotating-frame edgewise frequency (`rollersim.blade.params.BladeModal.omega_ref`)
+   of the bin nearest rated rotor speed (`DesignResult.tuning_reference`). A built roller keeps its track (Re)
+   at every wind speed, so its frequency ωd = √(x0 Ω²/Re) (eq. 24) follows the rotor speed; a TMD keeps its
+   spring, so its frequency √(k/m − Ω²) changes only by the centrifugal softening: both are tuned at rated
+   speed and detune below it (`detuning`). The in-plane root moment with the damper is the turbine13 record's
+   RootMxc1 with its edgewise-band part passed through the reduced model's transfer function from the undamped
+   to the damped edgewise motion (`damper_transfer`: both driven by the same load, q_with = H q_without), plus
+   the damper's weight moment (`weight_direction`). The objective is the lifetime Miner sum of that moment
+   (m = 10, 20 years, `rollersim.turbine.lifetime`) relative to the blade without the damper, or the expected
+   edge-band reduction of q (probability-weighted over the bins); the best admissible cell of the grid (a TMD's
+   grid holds Den Hartog's tuning too, `LinearTMD.from_den_hartog`) is refined by Nelder–Mead. Both designs are
+   then evaluated on the blade with its edgewise frequency moved by ±10 % (`ROBUSTNESS`).
+4. **verification**: a chosen roller in turbine16 at every bin (the first `verify_seeds` seeds), against
+   turbine13 on the same wind: RootMxc1's DEL and the edge-band std of IPDefl1. A TMD is verified on the reduced
+   model only: no coupled turbine model with a TMD exists.
+5. **linearisation**: the edgewise modes' aeroelastic damping with and without a chosen roller at three bin
+   centres (`LINEARIZED_SPEEDS`; `rollersim.turbine.aeroelastic.linearize`, the shipped NREL 5 MW only), cached.
 
-Admissible designs: buildable (`rollersim.blade.buildability.realise` in the section at x0, and the plausibility
-checks of `rollersim.blade.plausibility.design_findings`), within the mass budget, no full rotation of the roller
-in any bin and a swing within the track arc the user gives. Inadmissible cells are kept in the landscape and
-flagged, never ranked.
+Admissible designs: a roller buildable (`rollersim.blade.buildability.realise` in the section at x0, and the
+plausibility checks of `rollersim.blade.plausibility.design_findings`), with no full rotation in any bin and a
+swing within the track arc the user gives; a TMD within the mode-shape and mass checks of `design_findings`
+(it has no track and no body of given size); either within the mass budget. Inadmissible cells are kept in
+the landscape and flagged, never ranked.
 """
 
 from __future__ import annotations
@@ -39,7 +56,7 @@ import math
 import os
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -57,18 +74,39 @@ OBJECTIVE_TEXT = {
     "damage": "lifetime Miner sum of RootMxc1, m = 10, 20 years",
     "edge-band": "expected edge-band reduction",
 }
-#: The reduced model the design is optimised on, named in every output. The consistent reduced model of issue 17
-#: (aerodynamic damping in the loop, asymmetric part of f0) replaces it in `_reduced_runs` when it lands.
-REDUCED_MODEL = "2-DOF blade-roller (eqs. 21-22) on f0aero_1, open loop, at the bin's trimmed rotor speed"
+#: The damper families: the rollers of `rollersim.blade.buildability` and the linear TMD.
+TMD = "tmd"
+DESIGN_FAMILIES = (*FAMILIES, TMD)
+#: The roller set beside a TMD when the TMD is the family chosen.
+DEFAULT_ROLLER = "ball"
+#: The reduced model the design is optimised on, named in every output (`rollersim.turbine.reduced`).
+REDUCED_MODEL = (
+    "consistent reduced model (rollersim.turbine.reduced): per wind bin the turbine's 2-DOF blade (eqs. 21-22) at "
+    "the bin's coupled edgewise mode from the aeroelastic linearisation (aerodynamic damping c_a and stiffness k_a "
+    "in the loop), driven by each record's f_exc = f0 + c_a qe_dot + k_a qe minus the three blades' mean "
+    "(EXCITATION_DEFINITION), from the record's initial edgewise state"
+)
+#: A user's deck: the linearisation takes the shipped NREL 5 MW only, so its blade runs open loop.
+REDUCED_MODEL_DECK = (
+    "2-DOF blade (eqs. 21-22) of the deck's structure on f0aero_1, open loop, at the record's trimmed rotor speed "
+    "(the consistent model's linearisation takes the shipped NREL 5 MW only)"
+)
+#: The blade's edgewise frequency scales of the robustness check: the reduced model's k0 set so that its
+#: rotating-frame frequency √(k0/m0 − Ω²) (eq. 21) changes by ∓10 %, its damping ratio kept.
+ROBUSTNESS = (0.9, 1.1)
 #: The edgewise band, in multiples of the blade's first edgewise frequency at rated speed: 0.82-1.37 Hz for the
 #: NREL 5 MW's 1.10 Hz, clear of the 3P (0.6 Hz) and of the collective drivetrain mode (1.7 Hz).
 EDGE_BAND = (0.75, 1.25)
 #: Defaults of the full design and of `quick` (2 bins x 1 seed x 60 s: a CI-sized run of every phase).
-FULL = {"bin_width": 2.0, "seeds": 6, "t": 600.0, "freq_ratio": (0.85, 1.15, 7), "mu": (0.0, 0.09, 7), "refine": 12,
-        "verify_seeds": 1, "linearize": True}  # fmt: skip
+FULL = {"bin_width": 2.0, "seeds": 6, "t": 600.0, "freq_ratio": (0.85, 1.15, 7), "mu": (0.0, 0.09, 7),
+        "damping_ratio": (0.02, 0.2, 7), "refine": 12, "verify_seeds": 1, "linearize": True}  # fmt: skip
 #: `quick` runs turbine13 and the reduced model only: turbine16 and the linearisation each compile their own loop.
-QUICK = {"bin_width": 11.0, "seeds": 1, "t": 60.0, "freq_ratio": (0.9, 1.1, 3), "mu": (0.0, 0.06, 3), "refine": 6,
-         "verify_seeds": 0, "linearize": False}  # fmt: skip
+QUICK = {"bin_width": 11.0, "seeds": 1, "t": 60.0, "freq_ratio": (0.9, 1.1, 3), "mu": (0.0, 0.06, 3),
+         "damping_ratio": (0.03, 0.12, 3), "refine": 6, "verify_seeds": 0, "linearize": False}  # fmt: skip
+#: The coupled modes' linearisation points (`rollersim.turbine.reduced.coupled_edge`): 2 azimuths change the
+#: whirls' rotating-frame damping ratio by 3e-4 relative against 12 (`rollersim.turbine.aeroelastic.N_AZIMUTH`);
+#: `quick` also settles 5 s instead of 30 (as the consistent model's CI tests do).
+LINEARIZATION = {"full": {"n_azimuth": 2}, "quick": {"n_azimuth": 2, "t_settle": 5.0}}
 #: Cases per batched-kernel call: bounds the trajectories held (n + 1 samples x 4 states x 8 bytes each).
 _BATCH = 16
 
@@ -88,8 +126,8 @@ class DesignSpec:
         An OpenFAST .fst deck; None: the shipped NREL 5 MW.
     climate : Climate
         The wind climate (`rollersim.wind.climate`).
-    family : {"ball", "cylinder", "flywheel"}
-        The roller family.
+    family : {"ball", "cylinder", "flywheel", "tmd"}
+        The damper family (`DESIGN_FAMILIES`); the other kind is designed beside it at the same mass and x0.
     x0 : tuple of float
         Positions to consider (m from the hub centre).
     mass_ratio : tuple of float
@@ -102,14 +140,17 @@ class DesignSpec:
         Half-angle of the track arc (rad) the roller must stay within; None: the arc it needs is reported.
     bin_width, seeds, t, dt : float, int, float, float
         Wind bins (m/s), seeds per bin, record length and time step (s).
-    freq_ratio, mu : tuple of float
-        The grid's ωd/ω0 (at rated rotor speed) and μ.
+    freq_ratio, mu, damping_ratio : tuple of float
+        The grid's ω/ω_ref at rated rotor speed (ωd of a roller, ωt of a TMD; ω_ref the coupled rotating-frame
+        edgewise frequency), a roller's μ and a TMD's damping ratio ζt = c/(2 m ωt).
     refine : int
         Nelder-Mead evaluations after the grid (0: the grid's best cell).
     verify_seeds : int
         Seeds per bin of the turbine16 verification.
     linearize : bool
         The aeroelastic damping with and without the damper per bin (shipped NREL 5 MW only).
+    linearization : dict
+        `coupled_edge`'s n_azimuth and t_settle (`LINEARIZATION`).
     """
 
     deck: str | None = None
@@ -126,16 +167,24 @@ class DesignSpec:
     dt: float = 0.01
     freq_ratio: tuple[float, ...] = _axis(FULL["freq_ratio"])
     mu: tuple[float, ...] = _axis(FULL["mu"])
+    damping_ratio: tuple[float, ...] = _axis(FULL["damping_ratio"])
     refine: int = FULL["refine"]
     verify_seeds: int = 1
     linearize: bool = True
+    linearization: dict = field(default_factory=lambda: dict(LINEARIZATION["full"]))
 
     @classmethod
     def quick(cls, **kw) -> DesignSpec:
-        """The `QUICK` sizes (2 bins x 1 seed x 60 s, a 3 x 3 grid), the rest as given."""
+        """The `QUICK` sizes (2 bins x 1 seed x 60 s, 3 x 3 grids), the rest as given."""
         sizes = {k: QUICK[k] for k in ("bin_width", "seeds", "t", "refine", "verify_seeds", "linearize")}
-        sizes |= {"freq_ratio": _axis(QUICK["freq_ratio"]), "mu": _axis(QUICK["mu"])}
+        sizes |= {k: _axis(QUICK[k]) for k in ("freq_ratio", "mu", "damping_ratio")}
+        sizes |= {"linearization": dict(LINEARIZATION["quick"])}
         return cls(**(sizes | kw))
+
+    @property
+    def roller_family(self) -> str:
+        """The roller family of the design: the one chosen, or `DEFAULT_ROLLER` beside a chosen TMD."""
+        return DEFAULT_ROLLER if self.family == TMD else self.family
 
 
 @dataclass
@@ -154,6 +203,22 @@ class _Context:
     omega0: float  # rated, at x0[0]; the edge band's reference (rad/s)
     blade_structure: object = None
     _blades: dict = field(default_factory=dict)
+    #: Per bin: the coupled edgewise mode (consistent model; None for a user's deck).
+    modes: list = field(default_factory=list)
+    #: The bin whose rotor speed is nearest rated: its blade's tuning frequency is the tuning's reference.
+    ref_bin: int = 0
+    #: The records of the loads (`record_channels`, `_reduce`), bin-major.
+    records: list = field(default_factory=list)
+
+    @property
+    def consistent(self) -> bool:
+        """True when the reduced model is the consistent one (the shipped NREL 5 MW)."""
+        return self.spec.deck is None
+
+    @property
+    def reduced_model(self) -> str:
+        """`REDUCED_MODEL`, or `REDUCED_MODEL_DECK` for a user's deck."""
+        return REDUCED_MODEL if self.consistent else REDUCED_MODEL_DECK
 
     @property
     def edge_band(self) -> tuple[float, float]:
@@ -190,8 +255,8 @@ def check(spec: DesignSpec) -> _Context:
     from rollersim.turbine.airfoils import nrel5mw_aero  # noqa: PLC0415
     from rollersim.turbine.structure import nrel5mw_turbine  # noqa: PLC0415
 
-    if spec.family not in FAMILIES:
-        raise InputError(f"--family = {spec.family!r}; allowed: {', '.join(FAMILIES)}")
+    if spec.family not in DESIGN_FAMILIES:
+        raise InputError(f"--family = {spec.family!r}; allowed: {', '.join(DESIGN_FAMILIES)}")
     if spec.objective not in OBJECTIVES:
         raise InputError(f"--objective = {spec.objective!r}; allowed: {', '.join(OBJECTIVES)}")
     check_int("--seeds", spec.seeds, 1, 1000)
@@ -205,6 +270,8 @@ def check(spec: DesignSpec) -> _Context:
         check_range("--freq-ratio", v, 0.3, 3.0)
     for v in spec.mu:
         check_range("--mu", v, 0, 1)
+    for v in spec.damping_ratio:
+        check_range("--damping-ratio", v, 0, 1)
     for v in spec.mass_ratio:
         check_range("--mass-ratio", v, 0, 0.2, lo_open=True)
     if spec.deck is not None:
@@ -269,11 +336,15 @@ LOAD_CHANNELS = ("f0aero_1", "RootMxc1", "IPDefl1", "Azimuth")
 def record_channels(spec) -> dict:
     """The cached turbine13 record of `spec` (generated first when missing): `LOAD_CHANNELS`, t, rotor speed.
 
-    Runs where the task runs (a Dask worker: its own cache), so that only these arrays travel.
+    Also, under ``"turbine"``, what the consistent reduced model builds its excitation from: the variables of
+    `rollersim.turbine.reduced.TURBINE_VARIABLES` and the file's numeric and text attributes (`_reduce` makes
+    the excitation from them and drops them). Runs where the task runs (a Dask worker: its own cache), so that
+    only these arrays travel.
     """
     import xarray as xr  # noqa: PLC0415
 
     from rollersim.turbine.loads import cached_loads  # noqa: PLC0415
+    from rollersim.turbine.reduced import TURBINE_VARIABLES  # noqa: PLC0415
 
     path = cached_loads(spec)
     with xr.open_dataset(path, engine="scipy", decode_times=False) as ds:
@@ -281,7 +352,46 @@ def record_channels(spec) -> dict:
         out["Omega"] = float(ds.attrs["trim_rotor_speed_rpm"]) * math.pi / 30
         out["pitch_deg"] = float(ds.attrs["trim_pitch_deg"])
         out["key"] = str(ds.attrs["cache_key"])
+        out["turbine"] = {
+            "variables": {k: np.array(ds[k].values, float) for k in TURBINE_VARIABLES},
+            "attrs": {k: v for k, v in ds.attrs.items() if isinstance(v, str | int | float | np.number)},
+        }
     return out
+
+
+def _reduce(ctx: _Context, rec: dict) -> None:
+    """Give the record `rec` its reduced model: ``"F"`` (the excitation, N), ``"initial"`` (q, q̇) and ``"reduced"``.
+
+    The consistent model: `rollersim.turbine.reduced.reduced_inputs` on the record's turbine variables (the
+    excitation of `EXCITATION_DEFINITION`, the coupled mode of the bin's `coupled_edge`, cached); a user's deck:
+    f0aero_1 open loop from rest, ``"reduced"`` None. The turbine variables are dropped afterwards.
+    """
+    import xarray as xr  # noqa: PLC0415
+
+    from rollersim.turbine.reduced import reduced_inputs  # noqa: PLC0415
+
+    turbine = rec.pop("turbine", None)
+    if not ctx.consistent:
+        rec |= {"F": rec["f0aero_1"], "initial": (0.0, 0.0), "reduced": None}
+        return
+    ds = xr.Dataset({k: ("t", v) for k, v in turbine["variables"].items()}, coords={"t": rec["t"]})
+    ds.attrs.update(turbine["attrs"])
+    inputs = reduced_inputs(ds, model="consistent", **ctx.spec.linearization)
+    rec |= {"F": np.asarray(inputs.excitation.f0, float), "initial": inputs.initial}
+    rec["reduced"] = replace(inputs, excitation=None)  # the record's arrays are kept once, in rec["F"]
+
+
+def _coupled_modes(ctx: _Context, *, workers: int | None, progress=None) -> None:
+    """The coupled edgewise mode at every bin centre (`coupled_edge`, cached on disk), into `ctx.modes`."""
+    from rollersim.turbine.reduced import coupled_edge  # noqa: PLC0415
+
+    if not ctx.consistent:
+        ctx.modes = [None] * ctx.centres.size
+        return
+    lin = ctx.spec.linearization
+    ctx.modes = _run_all(
+        lambda V: coupled_edge(float(V), **lin), list(ctx.centres), scheduler=None, workers=workers, progress=progress
+    )
 
 
 def _run_all(fn: Callable, items: list, *, scheduler: str | None, workers: int | None, progress=None) -> list:
@@ -403,104 +513,225 @@ def apply_transfer(x: np.ndarray, dt: float, f_H: np.ndarray, H: np.ndarray, ban
 
 @dataclass(frozen=True)
 class Cell:
-    """One design: position, mass, tuning at rated speed, friction, and what realises it."""
+    """One design: family, position, mass, tuning at rated speed, μ or ζt, and what realises it.
 
+    Attributes
+    ----------
+    family : str
+        `DESIGN_FAMILIES`.
+    x0, mass_ratio, freq_ratio : float
+        Position (m from the hub centre), m/m0 and ω/ω_ref at rated speed (`DesignResult.tuning_reference`).
+    second : float
+        The second design variable: a roller's friction coefficient μ, a TMD's damping ratio ζt at rated speed.
+    build : Build or None
+        The roller's specification (None for a TMD).
+    tmd : LinearTMD or None
+        The TMD (None for a roller).
+    findings : tuple of str
+        Why it cannot be built or cannot work (empty: it can).
+    """
+
+    family: str
     x0: float
     mass_ratio: float
     freq_ratio: float
-    mu: float
-    build: Build
+    second: float
+    build: Build | None
+    tmd: params.LinearTMD | None
     findings: tuple[str, ...]
 
     @property
+    def is_tmd(self) -> bool:
+        """True for a linear TMD."""
+        return self.family == TMD
+
+    @property
+    def mu(self) -> float | None:
+        """A roller's μ (None for a TMD)."""
+        return None if self.is_tmd else self.second
+
+    @property
+    def damping_ratio(self) -> float | None:
+        """A TMD's ζt at rated speed (None for a roller)."""
+        return self.second if self.is_tmd else None
+
+    @property
+    def m(self) -> float:
+        """Mass (kg)."""
+        return self.tmd.m if self.is_tmd else self.build.m
+
+    @property
     def Re(self) -> float:  # noqa: N802  (the paper's symbol)
-        """Equivalent pendulum length (m)."""
-        return self.build.Re
+        """A roller's equivalent pendulum length (m); NaN for a TMD."""
+        return math.nan if self.is_tmd else self.build.Re
+
+    @property
+    def damper(self):
+        """The `RollerDamper` or `LinearTMD`."""
+        return self.tmd if self.is_tmd else self.build.damper(self.second)
+
+    def frequency(self, Omega: float) -> float:
+        """The damper's own frequency (rad/s) at rotor speed Ω: ωd = √(x0 Ω²/Re) (eq. 24), ωt = √(k/m − Ω²)."""
+        if self.is_tmd:
+            return self.tmd.omega_t(Omega)
+        return math.sqrt(self.x0 / self.Re) * Omega
 
 
-def _cell(ctx: _Context, x0: float, mass_ratio: float, freq_ratio: float, mu: float) -> Cell:
-    """The roller of a grid point: Re = x0 Ω_rated² / ωd² with ωd = (ωd/ω0) ω0 at rated speed (eq. 24)."""
+def _reference(ctx: _Context, x0: float) -> params.BladeModal:
+    """The blade a tuning refers to: the consistent model's blade of the first record of `ctx.ref_bin` at `x0`.
+
+    Its `tuning_frequency` is ω_ref (the coupled rotating-frame edgewise frequency there) and its Ω the rated
+    rotor speed's neighbour; a user's deck: the modal blade at rated speed, ω_ref = ω0 = √(k0/m0) (eq. 16).
+    """
+    if not ctx.consistent:
+        return ctx.blade(x0, params.OMEGA_RATED)
+    return _record_blade(ctx, ctx.records[ctx.ref_bin * ctx.spec.seeds], x0)
+
+
+def _record_blade(ctx: _Context, rec: dict, x0: float, freq_scale: float = 1.0) -> params.BladeModal:
+    """The reduced model's blade of the record `rec` at `x0`, its rotating-frame edgewise frequency × `freq_scale`.
+
+    The consistent model's is `ReducedInputs.blade` (a modal analysis at the record's rotor speed: computed once
+    per record and position, then scaled).
+    """
+    key = ("record", rec["key"], float(x0), float(freq_scale))
+    if key in ctx._blades:
+        return ctx._blades[key]
+    if freq_scale != 1.0:
+        blade = _record_blade(ctx, rec, x0)
+        # k0 for (s ω)² = k0/m0 − Ω² (eq. 21), ω the rotating-frame frequency; ζ0 kept.
+        w2 = blade.k0 / blade.m0 - blade.Omega**2
+        ref = None if blade.omega_ref is None else freq_scale * blade.omega_ref
+        blade = replace(blade, k0=blade.m0 * (freq_scale**2 * w2 + blade.Omega**2), omega_ref=ref)
+    else:
+        blade = ctx.blade(x0, rec["Omega"]) if rec["reduced"] is None else rec["reduced"].blade(x0)
+    ctx._blades[key] = blade
+    return blade
+
+
+def _cell(ctx: _Context, x0: float, mass_ratio: float, freq_ratio: float, mu: float, family: str | None = None) -> Cell:
+    """The roller of a grid point: Re = x0 Ω² / ωd² with ωd = (ωd/ω_ref) ω_ref at rated speed (eq. 24)."""
+    family = family or ctx.spec.roller_family
+    ref = _reference(ctx, x0)
     rated = ctx.blade(x0, params.OMEGA_RATED)
-    Re = x0 * params.OMEGA_RATED**2 / (freq_ratio * rated.omega0) ** 2
+    Re = x0 * ref.Omega**2 / (freq_ratio * ref.tuning_frequency) ** 2
     m = mass_ratio * rated.m0
-    build = realise(ctx.spec.family, m, Re, ctx.planform.chord_at(x0), ctx.planform.thickness_at(x0))
+    build = realise(family, m, Re, ctx.planform.chord_at(x0), ctx.planform.thickness_at(x0))
     findings = list(build.problems)
     if Re >= x0:
         findings.append(f"Re = {Re:.3g} m is not inside the blade radius x0 = {x0:g} m")
     elif build.buildable:
         findings += [f.message for f in design_findings(rated, build.damper(mu)) if f.error]
-    return Cell(x0, mass_ratio, freq_ratio, mu, build, tuple(findings))
+    return Cell(family, x0, mass_ratio, freq_ratio, mu, build, None, tuple(findings))
 
 
-def _reduced_runs(ctx: _Context, records: list[dict], cells: list[Cell]) -> list[list[dict]]:
+def _tmd_cell(ctx: _Context, x0: float, mass_ratio: float, freq_ratio: float, damping_ratio: float) -> Cell:
+    """The TMD of a grid point: ωt = (ωt/ω_ref) ω_ref in operation at rated speed, k = m (ωt² + Ω²), c = 2 ζt m ωt.
+
+    The same mass as the roller's (m = (m/m0) m0 of the modal blade); `LinearTMD.from_tuning`'s relations, its
+    frequency referred to ω_ref rather than ω0. Buildability: the mode shape at x0 and the mass
+    (`design_findings` of a `LinearTMD`).
+    """
+    ref = _reference(ctx, x0)
+    rated = ctx.blade(x0, params.OMEGA_RATED)
+    m = mass_ratio * rated.m0
+    omega_t = freq_ratio * ref.tuning_frequency
+    notes = {"mass_ratio": mass_ratio, "freq_ratio": freq_ratio, "damping_ratio": damping_ratio,
+             "Omega": ref.Omega, "omega_t": omega_t, "tuning": "design"}  # fmt: skip
+    # The softening of ½ m Ω² z² (LinearTMD docstring): k = m (ωt² + Ω²).
+    tmd = params.LinearTMD(m=m, k=m * (omega_t**2 + ref.Omega**2), c=2 * damping_ratio * m * omega_t, notes=notes)
+    findings = tuple(f.message for f in design_findings(rated, tmd) if f.error)
+    return Cell(TMD, x0, mass_ratio, freq_ratio, damping_ratio, None, tmd, findings)
+
+
+def den_hartog(ctx: _Context, x0: float, mass_ratio: float) -> tuple[float, float]:
+    """Den Hartog's tuning (ωt/ω_ref, ζt) at rated speed of a TMD at `x0` (`LinearTMD.from_den_hartog`).
+
+    On the reference blade (`_reference`), whose primary is the coupled edgewise mode reduced to x0.
+    """
+    ref = _reference(ctx, x0)
+    dh = params.LinearTMD.from_den_hartog(ref, mass_ratio)
+    return dh.omega_t(ref.Omega) / ref.tuning_frequency, dh.damping_ratio(ref.Omega)
+
+
+def _reduced_runs(ctx: _Context, records: list[dict], cells: list[Cell], freq_scale: float = 1.0) -> list[list[dict]]:
     """Every cell on every record on the reduced model (`REDUCED_MODEL`): per record, per cell, q and θ statistics.
 
-    The hook where the consistent reduced model of issue 17 enters: it returns, per record and cell, the damped
-    edgewise coordinate's change against the undamped blade, the roller's largest swing and its rotations.
+    Each record runs its own blade (`_record_blade`, its edgewise frequency times `freq_scale`) on its
+    excitation ``"F"`` from its initial edgewise state, without a damper and with each cell's (the models
+    ``blade``, ``blade_roller``, ``blade_tmd``). Per record and cell: the transfer of the damped edgewise
+    coordinate against the undamped blade's, the edge-band std with and without, the damper's largest
+    excursion (a roller's swing in rad, a TMD's stroke in m) and a roller's rotations.
     """
     from rollersim.blade.analysis import roller_rotations  # noqa: PLC0415
     from rollersim.core.artefacts import load_model  # noqa: PLC0415
     from rollersim.kernel import batched  # noqa: PLC0415
     from rollersim.kernel.run import run_rk4  # noqa: PLC0415
 
-    model, bare = load_model("blade_roller"), load_model("blade")
-    kern = batched.compiled(model, "")
+    bare = load_model("blade")
+    models = {False: load_model("blade_roller"), True: load_model("blade_tmd")}
+    wanted = {c.is_tmd for c in cells}
+    kernels = {tmd: batched.compiled(models[tmd], "") for tmd in wanted}
     band = ctx.edge_band
     positions = sorted({c.x0 for c in cells})
-    for rec in records:  # the modal analyses first, once per rotor speed (the threads below share them)
+    for rec in records:  # the blades first (modal analyses), once per record (the threads share them)
         for x0 in positions:
-            ctx.blade(x0, rec["Omega"])
+            _record_blade(ctx, rec, x0, freq_scale)
 
     def one(rec: dict) -> list[dict]:
-        t, F = rec["t"], rec["f0aero_1"]
+        t, F = rec["t"], rec["F"]
         t0, dt = float(t[0]), float(t[1] - t[0])
-        rows = []
+        q_init, qd_init = rec["initial"]
+        rows: list = [None] * len(cells)
         for x0 in positions:
-            blade = ctx.blade(x0, rec["Omega"])
+            blade = _record_blade(ctx, rec, x0, freq_scale)
             vals = params.parameter_values(blade, None, None)
             p0 = np.array([vals[n] for n in bare.param_names])
-            q0 = run_rk4(bare, "", np.zeros(len(bare.state_names)), F, t0, dt, p0)[0][0]
+            q0 = run_rk4(bare, "", np.array([q_init, qd_init]), F, t0, dt, p0)[0][0]
             band0 = band_std(q0, dt, band)
-            mine = [c for c in cells if c.x0 == x0]
-            P = np.array(
-                [
-                    [params.parameter_values(blade, c.build.damper(c.mu), 1e-3)[n] for n in model.param_names]
-                    for c in mine
-                ]
-            ).T
-            for k in range(0, len(mine), _BATCH):
-                sl = slice(k, k + _BATCH)
-                if kern is not None:
-                    traj = kern.run(F, t0, dt, P[:, sl], traj=True).traj
-                    qs, ths = traj[:, 0, :].T, traj[:, 1, :].T
-                else:
-                    runs = [
-                        run_rk4(model, "", np.zeros(4), F, t0, dt, P[:, j])[0] for j in range(*sl.indices(P.shape[1]))
+            for tmd in sorted(wanted):
+                model, kern = models[tmd], kernels[tmd]
+                mine = [j for j, c in enumerate(cells) if c.x0 == x0 and c.is_tmd == tmd]
+                if not mine:
+                    continue
+                P = np.array(
+                    [
+                        [
+                            params.parameter_values(blade, cells[j].damper, None if tmd else 1e-3)[n]
+                            for n in model.param_names
+                        ]
+                        for j in mine
                     ]
-                    qs, ths = np.array([r[0] for r in runs]), np.array([r[1] for r in runs])
-                for q, th in zip(qs, ths, strict=True):
-                    finite = bool(np.all(np.isfinite(q)))
-                    rows.append(
-                        {
+                ).T
+                start = np.array([q_init, 0.0, qd_init, 0.0])  # [q, θ or z, q̇, θ̇ or ż]
+                for k in range(0, len(mine), _BATCH):
+                    idx = mine[k : k + _BATCH]
+                    Pk = P[:, k : k + _BATCH]
+                    if kern is not None:
+                        X0 = np.repeat(start[:, None], len(idx), axis=1)
+                        traj = kern.run(F, t0, dt, Pk, X0, traj=True).traj
+                        qs, ds_ = traj[:, 0, :].T, traj[:, 1, :].T
+                    else:
+                        runs = [run_rk4(model, "", start, F, t0, dt, Pk[:, j])[0] for j in range(len(idx))]
+                        qs, ds_ = np.array([r[0] for r in runs]), np.array([r[1] for r in runs])
+                    for j, q, d in zip(idx, qs, ds_, strict=True):
+                        finite = bool(np.all(np.isfinite(q)))
+                        rows[j] = {
                             "H": damper_transfer(q0, q, dt) if finite else None,
                             "band": band_std(q, dt, band) if finite else math.nan,
                             "band0": band0,
-                            "theta_max": float(np.max(np.abs(th))) if finite else math.inf,
-                            "rotations": float(roller_rotations(th)) if finite else math.inf,
-                            # The roller's velocity amplitude √2 σ(θ̇): the describing function of its friction.
-                            "theta_dot_amp": math.sqrt(2) * float(np.std(np.diff(th))) / dt if finite else math.nan,
+                            "theta_max": float(np.max(np.abs(d))) if finite else math.inf,
+                            "rotations": 0.0 if tmd else (float(roller_rotations(d)) if finite else math.inf),
+                            # A roller's velocity amplitude √2 σ(θ̇): the describing function of its friction.
+                            "theta_dot_amp": math.sqrt(2) * float(np.std(np.diff(d))) / dt
+                            if finite and not tmd
+                            else math.nan,
                         }
-                    )
         return rows
 
     # Threads: the kernel and numpy's FFTs release the GIL.
     with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
         return list(pool.map(one, records))
-
-
-def _order(cells: list[Cell]) -> list[Cell]:
-    """The cells in `_reduced_runs`' order (by x0, then as given)."""
-    return [c for x0 in sorted({c.x0 for c in cells}) for c in cells if c.x0 == x0]
 
 
 @dataclass
@@ -511,7 +742,7 @@ class Evaluation:
     del_without: np.ndarray
     band_with: np.ndarray  # per bin, edge-band std (m)
     band_without: np.ndarray
-    theta_max: np.ndarray  # per bin (rad)
+    theta_max: np.ndarray  # per bin: a roller's largest swing (rad), a TMD's largest stroke (m)
     theta_dot_amp: np.ndarray  # per bin, √2 σ(θ̇) over its records (rad/s)
     rotations: np.ndarray  # per bin, summed over the records
     damage_with: float  # lifetime Miner sum / K ((kN m)^m)
@@ -526,8 +757,8 @@ class Evaluation:
         """Expected edge-band reduction Σ p_b (1 − σ_with/σ_without) / Σ p_b."""
         return float(np.sum(p * (1 - self.band_with / self.band_without)) / np.sum(p))
 
-    def as_dict(self, centres, p) -> dict:
-        """Per bin and lifetime, JSON-ready."""
+    def as_dict(self, centres, p, tmd: bool = False) -> dict:
+        """Per bin and lifetime, JSON-ready (`tmd`: the excursion is a stroke, ``stroke_max_m``)."""
         return {
             "per_bin": [
                 {
@@ -537,7 +768,8 @@ class Evaluation:
                     "DEL_RootMxc1_without_kNm": _num(d0),
                     "edge_band_std_with_m": _num(bw),
                     "edge_band_std_without_m": _num(b0),
-                    "theta_max_rad": _num(th),
+                    "edge_band_reduction": _num(1 - bw / b0) if b0 > 0 else None,
+                    ("stroke_max_m" if tmd else "theta_max_rad"): _num(th),
                     "rotations": _num(ro),
                 }
                 for V, pb, dw, d0, bw, b0, th, ro in zip(
@@ -566,6 +798,10 @@ def _num(v) -> float | None:
     return v if math.isfinite(v) else None
 
 
+def _nan(v) -> float:
+    return math.nan if v is None else v
+
+
 def _bin_of(ctx: _Context) -> np.ndarray:
     return np.repeat(np.arange(ctx.centres.size), ctx.spec.seeds)
 
@@ -574,9 +810,9 @@ def evaluate(ctx: _Context, records: list[dict], runs: list[list[dict]], j: int,
     """The objectives of `cell`, the `j`-th of `runs` (`_reduced_runs`), on the records, per bin and over the life.
 
     RootMxc1 with the damper: the record's, its edgewise band through the damper's transfer (`damper_transfer`),
-    plus the roller's weight m g (x0 − r_root) along the blade weight's 1P direction (`weight_direction`), kN m.
+    plus the damper's weight m g (x0 − r_root) along the blade weight's 1P direction (`weight_direction`), kN m.
     """
-    weight = cell.build.m * 9.81 * (cell.x0 - ctx.blade_structure.hub_radius) / 1e3
+    weight = cell.m * 9.81 * (cell.x0 - ctx.blade_structure.hub_radius) / 1e3
     band = ctx.edge_band
     nb = ctx.centres.size
     S, S0, T = np.zeros(nb), np.zeros(nb), np.zeros(nb)
@@ -621,6 +857,10 @@ def _evaluation(ctx, S, S0, T, bw, b0, th, ro, amp) -> Evaluation:
 def _admissible(ctx: _Context, cell: Cell, ev: Evaluation) -> list[str]:
     """Why a design is not admissible (empty: it is): unbuildable, rotations, a swing beyond the given arc."""
     why = list(cell.findings)
+    if cell.is_tmd:
+        if not np.all(np.isfinite(ev.theta_max)):
+            why.append("its reduced-model run diverged")
+        return why
     turning = [f"{V:g} m/s" for V, r in zip(ctx.centres, ev.rotations, strict=True) if r > 0]
     if turning:
         why.append(f"the roller performs full rotations at {', '.join(turning)}")
@@ -768,30 +1008,276 @@ def _linearized(ctx: _Context, cell: Cell, ev: Evaluation) -> list[dict]:
 
 # -------------------------------------------------------------------------------------------------- design
 @dataclass
+class Optimum:
+    """One family's optimisation on the reduced model: its grid, the landscape, the design it found.
+
+    Attributes
+    ----------
+    family : str
+        `DESIGN_FAMILIES`.
+    cells, landscape, admissible : list, ndarray, list
+        The grid's designs, their objective and why each is not admissible (empty: it is).
+    best : Cell
+        The design (the grid's best admissible cell, refined).
+    reduced : Evaluation
+        Its objectives on the reduced model.
+    grid_score : float
+        The best grid cell's objective, before the refinement.
+    start : tuple of float or None
+        A TMD's Den Hartog tuning (ωt/ω_ref, ζt) at the design's x0 and mass, a cell of its grid.
+    robustness : dict
+        Per `ROBUSTNESS` frequency scale, the design's `Evaluation` on the blade with its frequency scaled.
+    """
+
+    family: str
+    cells: list
+    landscape: np.ndarray
+    admissible: list
+    best: Cell
+    reduced: Evaluation
+    grid_score: float
+    start: tuple | None = None
+    robustness: dict = field(default_factory=dict)
+
+
+def _optimise(ctx: _Context, cells: list[Cell], make: Callable, refine: int, notes: list, start=None) -> Optimum:
+    """The grid `cells` on the reduced model, its best admissible cell refined by Nelder–Mead over (ω/ω_ref, second).
+
+    `make(x0, mass_ratio, freq_ratio, second)` builds a cell; the refinement stays within the grid's spans.
+    """
+    from scipy.optimize import minimize  # noqa: PLC0415
+
+    records = ctx.records
+    runs = _reduced_runs(ctx, records, cells)
+    with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        evals = list(pool.map(lambda jc: evaluate(ctx, records, runs, *jc), enumerate(cells)))
+    landscape = np.array([_score(ctx, ev) for ev in evals])
+    admissible = [_admissible(ctx, c, ev) for c, ev in zip(cells, evals, strict=True)]
+    ok = [j for j in range(len(cells)) if not admissible[j] and math.isfinite(landscape[j])]
+    family = cells[0].family
+    if not ok:
+        notes.append(f"no {family} design of the grid is admissible: the best cell is reported with its reasons")
+        ok = [j for j in range(len(cells)) if math.isfinite(landscape[j])] or [0]
+    j_best = min(ok, key=lambda j: landscape[j])
+    best, best_ev, grid_score = cells[j_best], evals[j_best], float(landscape[j_best])
+
+    if refine > 0 and not admissible[j_best]:
+        frs = sorted({c.freq_ratio for c in cells})
+        secs = sorted({c.second for c in cells})
+        fr_span, sec_span = (frs[0], frs[-1]), (secs[0], secs[-1])
+
+        @functools.cache
+        def trial(fr: float, sec: float):
+            c = make(best.x0, best.mass_ratio, fr, sec)
+            return c, evaluate(ctx, records, _reduced_runs(ctx, records, [c]), 0, c)
+
+        def objective(v):
+            fr, sec = float(np.clip(v[0], *fr_span)), float(np.clip(v[1], *sec_span))
+            c, ev = trial(round(fr, 6), round(sec, 6))
+            return _score(ctx, ev) if not _admissible(ctx, c, ev) else math.inf
+
+        step = [
+            (fr_span[1] - fr_span[0]) / max(len(frs) - 1, 1) / 2,
+            max((sec_span[1] - sec_span[0]) / max(len(secs) - 1, 1) / 2, 0.005),
+        ]
+        x_start = np.array([best.freq_ratio, best.second])
+        simplex = x_start + np.array([[0.0, 0.0], [step[0], 0.0], [0.0, step[1]]])
+        res = minimize(
+            objective,
+            x_start,
+            method="Nelder-Mead",
+            options={"maxfev": refine, "initial_simplex": simplex, "xatol": 1e-3, "fatol": 1e-4},
+        )
+        if math.isfinite(res.fun) and res.fun < grid_score:
+            fr, sec = float(np.clip(res.x[0], *fr_span)), float(np.clip(res.x[1], *sec_span))
+            best, best_ev = trial(round(fr, 6), round(sec, 6))
+    return Optimum(family, cells, landscape, admissible, best, best_ev, grid_score, start)
+
+
+def _ref_bin(ctx: _Context) -> int:
+    """The first bin whose records run at rated rotor speed (within 0.1 %), else the one nearest it."""
+    Om = np.array([np.mean([r["Omega"] for r in ctx.records[b * ctx.spec.seeds : (b + 1) * ctx.spec.seeds]])
+                   for b in range(ctx.centres.size)])  # fmt: skip
+    at = np.flatnonzero(np.abs(Om - params.OMEGA_RATED) <= 1e-3 * params.OMEGA_RATED)
+    return int(at[0]) if at.size else int(np.argmin(np.abs(Om - params.OMEGA_RATED)))
+
+
+def detuning(ctx: _Context, cell: Cell) -> list[dict]:
+    """Per bin: the damper's own frequency over the blade's tuning frequency there (Table 2's question).
+
+    A roller's ωd = √(x0 Ω²/Re) follows the rotor speed Ω (eq. 24); a TMD's ωt = √(k/m − Ω²) changes only by
+    the centrifugal softening. The blade: the reduced model's of the bin's first record (its Ω and ω_ref).
+    """
+    rows = []
+    for b, V in enumerate(ctx.centres):
+        blade = _record_blade(ctx, ctx.records[b * ctx.spec.seeds], cell.x0)
+        w = cell.frequency(blade.Omega)
+        rows.append({
+            "V": float(V),
+            "rotor_speed_rpm": blade.Omega * 30 / math.pi,
+            "omega_ref_hz": blade.tuning_frequency / (2 * math.pi),
+            "damper_hz": w / (2 * math.pi),
+            "freq_ratio": w / blade.tuning_frequency,
+        })  # fmt: skip
+    return rows
+
+
+@dataclass
 class DesignResult:
-    """What `design` found (module docstring); `write` puts it into an output set."""
+    """What `design` found (module docstring); `write` puts it into an output set.
+
+    `optimum` is the family chosen, `beside` the other kind at its mass and position (a TMD beside a roller, the
+    default roller family beside a TMD).
+    """
 
     spec: DesignSpec
     ctx: _Context
-    cells: list
-    landscape: np.ndarray  # objective per cell
-    admissible: list  # per cell: list of reasons (empty: admissible)
-    best: Cell
-    reduced: Evaluation
-    reduced_without_refine: float
+    optimum: Optimum
+    beside: Optimum
     verified: Evaluation | None
     linearized: list
     records: list
     phases: dict
     notes: list
 
+    # The chosen family's optimisation, by the names of its fields.
+    cells = property(lambda self: self.optimum.cells)
+    landscape = property(lambda self: self.optimum.landscape)
+    admissible = property(lambda self: self.optimum.admissible)
+    best = property(lambda self: self.optimum.best)
+    reduced = property(lambda self: self.optimum.reduced)
+    reduced_without_refine = property(lambda self: self.optimum.grid_score)
+
+    @property
+    def roller(self) -> Optimum:
+        """The roller's optimisation (chosen or beside)."""
+        return self.beside if self.optimum.best.is_tmd else self.optimum
+
+    @property
+    def tmd(self) -> Optimum:
+        """The TMD's optimisation (chosen or beside)."""
+        return self.optimum if self.optimum.best.is_tmd else self.beside
+
+    @property
+    def tuning_reference(self) -> str:
+        """What freq_ratio refers to, in words."""
+        ctx = self.ctx
+        ref = _reference(ctx, self.best.x0)
+        where = (
+            f"at the bin V = {ctx.centres[ctx.ref_bin]:g} m/s, rotor speed {ref.Omega * 30 / math.pi:.4g} rpm"
+            if ctx.consistent
+            else f"at rated rotor speed {ref.Omega * 30 / math.pi:.4g} rpm"
+        )
+        return (
+            f"freq_ratio is omega/omega_ref of the damper at rated speed, omega_ref = {ref.tuning_reference} {where}; "
+            "a roller's track (Re) and a TMD's spring are fixed, so a roller's omega_d = sqrt(x0/Re) Omega (eq. 24) "
+            "follows the rotor speed and a TMD's omega_t = sqrt(k/m - Omega^2) only softens with it (roller_vs_tmd)"
+        )
+
+    def _block(self, opt: Optimum, verified: Evaluation | None = None) -> dict:
+        """The buildable specification of `opt`'s design."""
+        c, s, ctx = opt.best, self.spec, self.ctx
+        reasons = _admissible(ctx, c, opt.reduced)
+        common = {"family": c.family, "x0_m": c.x0, "mass_ratio": c.mass_ratio, "m_kg": c.m,
+                  "freq_ratio_rated": c.freq_ratio}  # fmt: skip
+        end = {"admissible": not reasons, "not_admissible_because": reasons}
+        if c.is_tmd:
+            ref = _reference(ctx, c.x0)
+            return (
+                common
+                | {
+                    "damping_ratio_rated": c.damping_ratio,
+                    "k_N_per_m": c.tmd.k,
+                    "c_N_s_per_m": c.tmd.c,
+                    "omega_t_rated_rad_s": c.tmd.omega_t(ref.Omega),
+                    "stroke_max_m": _num(np.max(opt.reduced.theta_max)),
+                    "den_hartog": None
+                    if opt.start is None
+                    else {"freq_ratio": opt.start[0], "damping_ratio": opt.start[1]},
+                    "chord_at_x0_m": ctx.planform.chord_at(c.x0),
+                    "thickness_at_x0_m": ctx.planform.thickness_at(c.x0),
+                }
+                | end
+            )
+        swing = float(np.max(opt.reduced.theta_max))
+        if verified is not None:
+            swing = max(swing, float(np.max(verified.theta_max)))
+        b = c.build
+        return (
+            common
+            | {
+                "mu_required": c.mu,
+                "r_m": b.r,
+                "R_m": b.R,
+                "Re_m": c.Re,
+                "me_kg": b.me,
+                "R0_m": b.R0,
+                "alpha": b.alpha,
+                "length_m": b.length,
+                "chord_at_x0_m": b.chord,
+                "thickness_at_x0_m": b.thickness,
+                "arc_fits_rad": b.arc_fits,
+                "arc_needed_rad": arc_needed(swing),
+                "arc_given_rad": s.arc,
+            }
+            | end
+        )
+
+    def comparison(self) -> dict:
+        """Roller beside TMD of the same mass and position, per bin: DEL, edge band, detuning, ±10 % robustness."""
+        ctx, p = self.ctx, self.ctx.probability
+        sides = {}
+        for name, opt in (("roller", self.roller), ("tmd", self.tmd)):
+            ev = opt.reduced
+            sides[name] = {
+                "design": self._block(opt, self.verified if opt is self.optimum else None),
+                "lifetime_damage_ratio": _num(ev.damage_ratio),
+                "expected_edge_band_reduction": _num(ev.edge_band_reduction(p)),
+                "robustness": {
+                    f"{s:g}": {
+                        "lifetime_damage_ratio": _num(r.damage_ratio),
+                        "expected_edge_band_reduction": _num(r.edge_band_reduction(p)),
+                    }
+                    for s, r in opt.robustness.items()
+                },
+                "detuning": detuning(ctx, opt.best),
+            }
+        rows = []
+        for b, V in enumerate(ctx.centres):
+            row = {"V": float(V), "probability": float(p[b]),
+                   "DEL_RootMxc1_without_kNm": _num(self.roller.reduced.del_without[b])}  # fmt: skip
+            for name, opt in (("roller", self.roller), ("tmd", self.tmd)):
+                ev, det = opt.reduced, sides[name]["detuning"][b]
+                side = {
+                    "DEL_RootMxc1_with_kNm": _num(ev.del_with[b]),
+                    "DEL_change": _num(ev.del_with[b] / ev.del_without[b] - 1),
+                    "edge_band_reduction": _num(1 - ev.band_with[b] / ev.band_without[b]),
+                    "freq_ratio": det["freq_ratio"],
+                    "damper_hz": det["damper_hz"],
+                }
+                for s, r in opt.robustness.items():
+                    tag = f"{100 * (s - 1):+.0f}%"
+                    side[f"edge_band_reduction_{tag}"] = _num(1 - r.band_with[b] / r.band_without[b])
+                    side[f"DEL_change_{tag}"] = _num(r.del_with[b] / r.del_without[b] - 1)
+                row[name] = side
+            row["rotor_speed_rpm"] = sides["roller"]["detuning"][b]["rotor_speed_rpm"]
+            row["omega_ref_hz"] = sides["roller"]["detuning"][b]["omega_ref_hz"]
+            rows.append(row)
+        return {
+            "same": {"m_kg": self.best.m, "x0_m": self.best.x0, "mass_ratio": self.best.mass_ratio},
+            "robustness": "the blade's rotating-frame edgewise frequency scaled by "
+            + ", ".join(f"{s:g}" for s in ROBUSTNESS)
+            + " (k0 of the reduced model; damping ratio kept), the designs unchanged",
+            "verification": "the TMD on the reduced model only (no coupled turbine model with a TMD); the roller "
+            + ("in turbine16" if self.verified is not None else "on the reduced model only"),
+            "roller": {k: v for k, v in sides["roller"].items() if k != "detuning"},
+            "tmd": {k: v for k, v in sides["tmd"].items() if k != "detuning"},
+            "per_bin": rows,
+        }
+
     def summary(self) -> dict:
         """design.json's content."""
-        c, s, ctx = self.best, self.spec, self.ctx
-        reasons = _admissible(ctx, c, self.reduced)
-        swing = float(np.max(self.reduced.theta_max))
-        if self.verified is not None:
-            swing = max(swing, float(np.max(self.verified.theta_max)))
+        s, ctx = self.spec, self.ctx
         return {
             "turbine": s.deck or "NREL 5 MW (shipped)",
             "climate": s.climate.attrs(),
@@ -805,36 +1291,26 @@ class DesignResult:
                 "load_case": "IEC 61400-1 Ed. 3 DLC 1.2 style: NTM at each bin centre",
             },
             "objective": s.objective,
-            "reduced_model": REDUCED_MODEL,
-            "tuning_reference": "freq_ratio is omega_d/omega0 at rated rotor speed 12.1 rpm; the track (Re) is "
-            "fixed, so omega_d follows the rotor speed at the other bins",
-            "design": {
-                "family": s.family,
-                "x0_m": c.x0,
-                "mass_ratio": c.mass_ratio,
-                "m_kg": c.build.m,
-                "freq_ratio_rated": c.freq_ratio,
-                "mu_required": c.mu,
-                "r_m": c.build.r,
-                "R_m": c.build.R,
-                "Re_m": c.Re,
-                "me_kg": c.build.me,
-                "R0_m": c.build.R0,
-                "alpha": c.build.alpha,
-                "length_m": c.build.length,
-                "chord_at_x0_m": c.build.chord,
-                "thickness_at_x0_m": c.build.thickness,
-                "arc_fits_rad": c.build.arc_fits,
-                "arc_needed_rad": arc_needed(swing),
-                "arc_given_rad": s.arc,
-                "admissible": not reasons,
-                "not_admissible_because": reasons,
-            },
-            "reduced_model_objectives": self.reduced.as_dict(ctx.centres, ctx.probability),
+            "reduced_model": ctx.reduced_model,
+            "coupled_modes": [
+                None
+                if e is None
+                else {
+                    "V": e.wind_speed,
+                    "frequency_hz": e.frequency / (2 * math.pi),
+                    "damping_ratio": e.damping_ratio,
+                    "n_azimuth": e.n_azimuth,
+                }
+                for e in ctx.modes
+            ],
+            "tuning_reference": self.tuning_reference,
+            "design": self._block(self.optimum, self.verified),
+            "reduced_model_objectives": self.reduced.as_dict(ctx.centres, ctx.probability, self.best.is_tmd),
             "turbine16_objectives": None
             if self.verified is None
             else self.verified.as_dict(ctx.centres, ctx.probability),
-            "verify_seeds": s.verify_seeds,
+            "verify_seeds": s.verify_seeds if self.verified is not None else 0,
+            "roller_vs_tmd": self.comparison(),
             "aeroelastic_edge_damping": self.linearized,
             "fatigue": {"channel": "RootMxc1", "m": WOEHLER_BLADE, "life_years": LIFE_YEARS, "rainflow": "ASTM E1049"},
             "phases_s": self.phases,
@@ -850,112 +1326,100 @@ def design(
     progress: bool = False,
     ctx: _Context | None = None,
 ) -> DesignResult:
-    """Design a roller for `spec` (module docstring): loads, reduced-model optimum, turbine16 check, linearisation."""
-    from scipy.optimize import minimize  # noqa: PLC0415
-
+    """Design a damper for `spec` (module docstring): coupled modes, loads, reduced-model optima, checks."""
     from rollersim.core.progress import Progress  # noqa: PLC0415
 
     ctx = ctx or check(spec)
     phases: dict[str, float] = {}
     notes: list[str] = []
+
+    def bar(what: str, unit: str = "run"):
+        return Progress(what, unit=unit) if progress else None
+
+    t0 = time.perf_counter()
+    b = bar("design coupled modes (linearisation)", "bin")
+    try:
+        _coupled_modes(ctx, workers=workers, progress=b)
+    finally:
+        if b is not None:
+            b.close()
+    phases["coupled modes"] = time.perf_counter() - t0
+
     t0 = time.perf_counter()
     specs = _load_specs(ctx)
-    bar = Progress("design loads (turbine13)", unit="run") if progress else None
+    b = bar("design loads (turbine13)")
     try:
-        records = _run_all(record_channels, specs, scheduler=scheduler, workers=workers, progress=bar)
+        records = _run_all(record_channels, specs, scheduler=scheduler, workers=workers, progress=b)
     finally:
-        if bar is not None:
-            bar.close()
+        if b is not None:
+            b.close()
+    for r in records:
+        _reduce(ctx, r)
+        r["weight_unit"] = weight_direction(r["RootMxc1"], r["Azimuth"])
+    ctx.records = records
+    ctx.ref_bin = _ref_bin(ctx)
     phases["loads"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    for r in records:
-        r["weight_unit"] = weight_direction(r["RootMxc1"], r["Azimuth"])
-    cells = [
-        _cell(ctx, x0, mr, fr, mu)
-        for x0 in sorted(spec.x0)
-        for mr in sorted(ctx.masses)
-        for fr in spec.freq_ratio
-        for mu in spec.mu
-    ]
-    cells = _order(cells)
-    runs = _reduced_runs(ctx, records, cells)
-    with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        evals = list(pool.map(lambda jc: evaluate(ctx, records, runs, *jc), enumerate(cells)))
-    landscape = np.array([_score(ctx, ev) for ev in evals])
-    admissible = [_admissible(ctx, c, ev) for c, ev in zip(cells, evals, strict=True)]
-    ok = [j for j in range(len(cells)) if not admissible[j] and math.isfinite(landscape[j])]
-    if not ok:
-        notes.append("no design of the grid is admissible: the best cell is reported with its reasons")
-        ok = [j for j in range(len(cells)) if math.isfinite(landscape[j])] or [0]
-    j_best = min(ok, key=lambda j: landscape[j])
-    best, best_ev, grid_score = cells[j_best], evals[j_best], float(landscape[j_best])
 
-    if spec.refine > 0 and not admissible[j_best]:
-        fr_span = (min(spec.freq_ratio), max(spec.freq_ratio))
-        mu_span = (min(spec.mu), max(spec.mu))
+    def roller(x0, mr, fr, mu):
+        return _cell(ctx, x0, mr, fr, mu)
 
-        @functools.cache
-        def trial(fr: float, mu: float):
-            c = _cell(ctx, best.x0, best.mass_ratio, fr, mu)
-            ev = evaluate(ctx, records, _reduced_runs(ctx, records, [c]), 0, c)
-            return c, ev
+    def tmd(x0, mr, fr, zeta):
+        return _tmd_cell(ctx, x0, mr, fr, zeta)
 
-        def objective(v):
-            fr, mu = float(np.clip(v[0], *fr_span)), float(np.clip(v[1], *mu_span))
-            c, ev = trial(round(fr, 6), round(mu, 6))
-            return _score(ctx, ev) if not _admissible(ctx, c, ev) else math.inf
+    def grid(make, seconds, positions):
+        return [make(x0, mr, fr, v) for x0, mr in positions for fr in spec.freq_ratio for v in seconds]
 
-        step = [
-            (fr_span[1] - fr_span[0]) / max(len(spec.freq_ratio) - 1, 1) / 2,
-            max((mu_span[1] - mu_span[0]) / max(len(spec.mu) - 1, 1) / 2, 0.005),
-        ]
-        x_start = np.array([best.freq_ratio, best.mu])
-        simplex = x_start + np.array([[0.0, 0.0], [step[0], 0.0], [0.0, step[1]]])
-        res = minimize(
-            objective,
-            x_start,
-            method="Nelder-Mead",
-            options={"maxfev": spec.refine, "initial_simplex": simplex, "xatol": 1e-3, "fatol": 1e-4},
-        )
-        if math.isfinite(res.fun) and res.fun < grid_score:
-            fr, mu = float(np.clip(res.x[0], *fr_span)), float(np.clip(res.x[1], *mu_span))
-            best, best_ev = trial(round(fr, 6), round(mu, 6))
+    def tmd_optimum(positions):
+        starts = {pos: den_hartog(ctx, *pos) for pos in positions}
+        cells = grid(tmd, spec.damping_ratio, positions) + [tmd(*pos, *starts[pos]) for pos in positions]
+        opt = _optimise(ctx, cells, tmd, spec.refine, notes)
+        opt.start = starts[(opt.best.x0, opt.best.mass_ratio)]
+        return opt
+
+    everywhere = [(x0, mr) for x0 in sorted(spec.x0) for mr in sorted(ctx.masses)]
+    if spec.family == TMD:
+        optimum = tmd_optimum(everywhere)
+        at = [(optimum.best.x0, optimum.best.mass_ratio)]
+        beside = _optimise(ctx, grid(roller, spec.mu, at), roller, spec.refine, notes)
+    else:
+        optimum = _optimise(ctx, grid(roller, spec.mu, everywhere), roller, spec.refine, notes)
+        beside = tmd_optimum([(optimum.best.x0, optimum.best.mass_ratio)])
+    for scale in ROBUSTNESS:
+        runs = _reduced_runs(ctx, records, [optimum.best, beside.best], scale)
+        optimum.robustness[scale] = evaluate(ctx, records, runs, 0, optimum.best)
+        beside.robustness[scale] = evaluate(ctx, records, runs, 1, beside.best)
     phases["reduced model"] = time.perf_counter() - t0
+    best, best_ev = optimum.best, optimum.reduced
+    notes.append(
+        f"the {beside.family} beside the {optimum.family} (same mass and x0) is optimised and evaluated on the "
+        "reduced model only"
+    )
 
     t0 = time.perf_counter()
     verified = None
-    if spec.verify_seeds > 0:
-        bar = Progress("design verification (turbine16)", unit="run") if progress else None
+    if best.is_tmd:
+        notes.append("the TMD is verified on the reduced model only: no coupled turbine model with a TMD exists")
+    elif spec.verify_seeds > 0:
+        b = bar("design verification (turbine16)")
         try:
-            verified = _verify(ctx, specs, records, best, scheduler=scheduler, workers=workers, progress=bar)
+            verified = _verify(ctx, specs, records, best, scheduler=scheduler, workers=workers, progress=b)
         finally:
-            if bar is not None:
-                bar.close()
+            if b is not None:
+                b.close()
     phases["verification"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     linearized = []
-    if spec.linearize and spec.deck is None:
+    if spec.linearize and best.is_tmd:
+        notes.append("the aeroelastic linearisation takes rollers only: not run for the TMD")
+    elif spec.linearize and spec.deck is None:
         linearized = _linearized(ctx, best, best_ev)
     elif spec.linearize:
         notes.append("the aeroelastic linearisation takes the shipped NREL 5 MW only: not run for a user's deck")
     phases["linearisation"] = time.perf_counter() - t0
-    return DesignResult(
-        spec,
-        ctx,
-        cells,
-        landscape,
-        admissible,
-        best,
-        best_ev,
-        grid_score,
-        verified,
-        linearized,
-        records,
-        phases,
-        notes,
-    )
+    return DesignResult(spec, ctx, optimum, beside, verified, linearized, records, phases, notes)
 
 
 # --------------------------------------------------------------------------------------------------- output
@@ -993,18 +1457,32 @@ def _stores(result: DesignResult, outputs) -> None:
         attrs={"cache_keys": " ".join(r["key"] for r in result.records)},
     )
     ds.to_netcdf(outputs.path("loads.nc"), engine="scipy")
-    cells = result.cells
+    opts = (result.optimum, result.beside)
+    cells = [c for o in opts for c in o.cells]
+
+    def nan(v):
+        return math.nan if v is None else v
+
     lds = xr.Dataset(
         {
-            "objective": ("cell", result.landscape),
+            "objective": ("cell", np.concatenate([o.landscape for o in opts])),
+            "optimisation": ("cell", np.array([k for k, o in enumerate(opts) for _ in o.cells], dtype="i1")),
+            "is_tmd": ("cell", np.array([c.is_tmd for c in cells], dtype="i1")),
             "x0": ("cell", [c.x0 for c in cells]),
             "mass_ratio": ("cell", [c.mass_ratio for c in cells]),
             "freq_ratio": ("cell", [c.freq_ratio for c in cells]),
-            "mu": ("cell", [c.mu for c in cells]),
+            "mu": ("cell", [nan(c.mu) for c in cells]),
+            "damping_ratio": ("cell", [nan(c.damping_ratio) for c in cells]),
             "Re": ("cell", [c.Re for c in cells]),
-            "admissible": ("cell", np.array([not a for a in result.admissible], dtype="i1")),
+            "admissible": ("cell", np.array([not a for o in opts for a in o.admissible], dtype="i1")),
         },
-        attrs={"objective": s.objective, "reduced_model": REDUCED_MODEL},
+        attrs={
+            "objective": s.objective,
+            "reduced_model": result.ctx.reduced_model,
+            "optimisation": f"0: the {result.optimum.family} chosen; 1: the {result.beside.family} beside it at "
+            "its mass and x0",
+            "tuning_reference": result.tuning_reference,
+        },
     )
     lds.to_netcdf(outputs.path("landscape.nc"), engine="scipy")
 
@@ -1048,25 +1526,56 @@ def _figures(result: DesignResult, outputs) -> list[str]:
     plt.close(fig)
     names.append("lifetime_damage.png")
 
-    best = result.best
-    sel = [j for j, c in enumerate(result.cells) if c.x0 == best.x0 and c.mass_ratio == best.mass_ratio]
-    fr = sorted({result.cells[j].freq_ratio for j in sel})
-    mu = sorted({result.cells[j].mu for j in sel})
-    Z = np.full((len(mu), len(fr)), np.nan)
-    for j in sel:
-        Z[mu.index(result.cells[j].mu), fr.index(result.cells[j].freq_ratio)] = result.landscape[j]
-    fig, ax = plt.subplots(figsize=(5, 3.8))
-    im = ax.pcolormesh(fr, mu, Z, shading="nearest")
-    fig.colorbar(im, ax=ax, label="objective (lower is better)")
-    bad = [j for j in sel if result.admissible[j]]
-    ax.plot([result.cells[j].freq_ratio for j in bad], [result.cells[j].mu for j in bad], "kx", label="not admissible")
-    ax.plot(best.freq_ratio, best.mu, "r*", ms=12, label="design")
-    ax.set(xlabel="omega_d/omega0 at rated speed", ylabel="mu", title=f"landscape, x0 = {best.x0:g} m")
-    ax.legend(fontsize=7)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    for ax, opt in zip(axes, (result.optimum, result.beside), strict=True):
+        best = opt.best
+        axis2 = result.spec.damping_ratio if best.is_tmd else result.spec.mu
+        sel = [j for j, c in enumerate(opt.cells) if c.x0 == best.x0 and c.mass_ratio == best.mass_ratio]
+        grid = [j for j in sel if opt.cells[j].freq_ratio in result.spec.freq_ratio and opt.cells[j].second in axis2]
+        fr, sec = sorted(result.spec.freq_ratio), sorted(axis2)
+        Z = np.full((len(sec), len(fr)), np.nan)
+        for j in grid:
+            Z[sec.index(opt.cells[j].second), fr.index(opt.cells[j].freq_ratio)] = opt.landscape[j]
+        im = ax.pcolormesh(fr, sec, Z, shading="nearest")
+        fig.colorbar(im, ax=ax, label="objective (lower is better)")
+        bad = [j for j in sel if opt.admissible[j]]
+        ax.plot(
+            [opt.cells[j].freq_ratio for j in bad], [opt.cells[j].second for j in bad], "kx", label="not admissible"
+        )
+        if opt.start is not None:
+            ax.plot(*opt.start, "wo", mec="k", label="Den Hartog")
+        ax.plot(best.freq_ratio, best.second, "r*", ms=12, label="design")
+        ax.set(xlabel="omega/omega_ref at rated speed", ylabel="damping ratio" if best.is_tmd else "mu",
+               title=f"{opt.family}, x0 = {best.x0:g} m, m = {best.m:.4g} kg")  # fmt: skip
+        ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(outputs.path("landscape.png"), dpi=110)
     plt.close(fig)
     names.append("landscape.png")
+
+    comp = result.comparison()["per_bin"]
+    fig, ax = plt.subplots(2, 2, figsize=(10, 7))
+    for name, style in (("roller", "o-"), ("tmd", "s--")):
+        label = f"{result.roller.family} roller" if name == "roller" else "linear TMD"
+        ax[0, 0].plot(V, [100 * _nan(r[name]["DEL_change"]) for r in comp], style, label=label)
+        ax[0, 1].plot(V, [100 * _nan(r[name]["edge_band_reduction"]) for r in comp], style, label=label)
+        ax[1, 0].plot(V, [r[name]["freq_ratio"] for r in comp], style, label=label)
+        for tag, alpha in (("-10%", 0.5), ("+10%", 0.5)):
+            key = f"edge_band_reduction_{tag}"
+            ax[1, 1].plot(V, [100 * _nan(r[name][key]) for r in comp], style, alpha=alpha, label=f"{label}, {tag}")
+        ax[1, 1].plot(V, [100 * _nan(r[name]["edge_band_reduction"]) for r in comp], style, label=f"{label}, nominal")
+    ax[0, 0].set(xlabel="wind speed (m/s)", ylabel="RootMxc1 DEL change (%)", title="DEL (m = 10), same m and x0")
+    ax[0, 1].set(xlabel="wind speed (m/s)", ylabel="edge-band reduction (%)", title="edge-band std reduction")
+    ax[1, 0].set(xlabel="wind speed (m/s)", ylabel="omega/omega_ref (-)", title="detuning with rotor speed")
+    ax[1, 1].set(xlabel="wind speed (m/s)", ylabel="edge-band reduction (%)",
+                 title="blade edgewise frequency -10 % / +10 %")  # fmt: skip
+    for a in ax.flat:
+        a.grid(True)
+        a.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(outputs.path("roller_vs_tmd.png"), dpi=110)
+    plt.close(fig)
+    names.append("roller_vs_tmd.png")
 
     if result.linearized:
         fig, ax = plt.subplots(figsize=(6, 3.8))
@@ -1092,24 +1601,28 @@ def report_markdown(result: DesignResult, summary: dict, figures: list[str]) -> 
     d, s, ctx = summary["design"], result.spec, result.ctx
     red = summary["reduced_model_objectives"]
     ver = summary["turbine16_objectives"]
+    tmd = d["family"] == TMD
     lines = [
-        "# Roller damper design over the wind climate",
+        f"# {'Linear TMD' if tmd else 'Roller damper'} design over the wind climate",
         "",
         f"Turbine: {summary['turbine']}. Climate: {s.climate.label}, NTM turbulence class {s.climate.turb_class}. "
         f"Load set: {ctx.centres.size} wind bins from {ctx.edges[0]:g} to {ctx.edges[-1]:g} m/s, {s.seeds} seed(s) "
         f"x {s.t:g} s per bin (IEC 61400-1 Ed. 3 DLC 1.2 style). Objective: {s.objective} "
         f"({OBJECTIVE_TEXT[s.objective]}).",
         "",
-        f"Optimised on: {REDUCED_MODEL}; verified in turbine16 on {s.verify_seeds} seed(s) per bin.",
+        f"Optimised on: {summary['reduced_model']}; "
+        + (
+            f"verified in turbine16 on {summary['verify_seeds']} seed(s) per bin."
+            if ver is not None
+            else "verified on the reduced model only"
+            + (" (no coupled turbine model with a TMD exists)." if tmd else " (no turbine16 seeds asked for).")
+        ),
+        "",
+        f"Tuning: {summary['tuning_reference']}.",
         "",
         "## The design",
         "",
-        "| family | m (kg) | m/m0 | x0 (m) | r (m) | R (m) | Re (m) | me (kg) | μ required | ωd/ω0 at rated "
-        "| arc needed (rad) | arc fits (rad) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
-        f"| {d['family']} | {d['m_kg']:.4g} | {d['mass_ratio']:g} | {d['x0_m']:g} | {d['r_m']:.4g} | {d['R_m']:.4g} | "
-        f"{d['Re_m']:.4g} | {d['me_kg']:.4g} | {d['mu_required']:.4g} | {d['freq_ratio_rated']:.4g} | "
-        f"{d['arc_needed_rad']:.3g} | {d['arc_fits_rad']:.3g} |",
+        *_design_table(d),
         "",
         f"Section at x0: chord {d['chord_at_x0_m']:.3g} m, thickness {d['thickness_at_x0_m']:.3g} m. "
         + ("Admissible." if d["admissible"] else "**Not admissible**: " + "; ".join(d["not_admissible_because"])),
@@ -1133,7 +1646,7 @@ def report_markdown(result: DesignResult, summary: dict, figures: list[str]) -> 
         "## Per wind bin",
         "",
         "| V (m/s) | p | DEL without (kN m) | DEL with, reduced | DEL with, turbine16 | edge-band cut, reduced | "
-        "edge-band cut, turbine16 | max abs θ (rad) | rotations |",
+        f"edge-band cut, turbine16 | {'max abs z (m)' if tmd else 'max abs θ (rad)'} | rotations |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for i, row in enumerate(red["per_bin"]):
@@ -1150,8 +1663,10 @@ def report_markdown(result: DesignResult, summary: dict, figures: list[str]) -> 
         lines.append(
             f"| {row['V']:g} | {row['probability']:.3f} | {fmt(row['DEL_RootMxc1_without_kNm'])} | "
             f"{fmt(row['DEL_RootMxc1_with_kNm'])} | {fmt(vrow['DEL_RootMxc1_with_kNm']) if vrow else 'n/a'} | "
-            f"{cut(row)} | {cut(vrow)} | {fmt(row['theta_max_rad'])} | {fmt(row['rotations'])} |"
+            f"{cut(row)} | {cut(vrow)} | {fmt(row['stroke_max_m' if tmd else 'theta_max_rad'])} | "
+            f"{fmt(row['rotations'])} |"
         )
+    lines += _comparison_lines(summary["roller_vs_tmd"], result.roller.family)
     if result.linearized:
         lines += ["", "## Aeroelastic edgewise damping (rotating frame)", ""]
         labels = sorted(
@@ -1175,7 +1690,7 @@ def report_markdown(result: DesignResult, summary: dict, figures: list[str]) -> 
         "## Landscape",
         "",
         f"{len(result.cells)} designs on the grid, {n_bad} not admissible (flagged in landscape.nc, not ranked); "
-        f"the best grid cell scored {result.reduced_without_refine:.4g}, the design "
+        f"the best grid cell of the {result.optimum.family} scored {result.reduced_without_refine:.4g}, the design "
         f"{_score(ctx, result.reduced):.4g} after {s.refine} Nelder-Mead evaluations at most.",
         "",
     ]
@@ -1184,6 +1699,91 @@ def report_markdown(result: DesignResult, summary: dict, figures: list[str]) -> 
         lines += ["", "## Notes", "", *[f"* {n}" for n in result.notes]]
     lines += ["", "Phases (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.phases.items()), ""]
     return "\n".join(lines)
+
+
+def _design_table(d: dict) -> list[str]:
+    """The design's specification as a markdown table (a roller's build, or a TMD's spring and dashpot)."""
+    if d["family"] == TMD:
+        dh = d["den_hartog"]
+        return [
+            "| family | m (kg) | m/m0 | x0 (m) | k (N/m) | c (N s/m) | ωt/ω_ref at rated | ζt at rated | "
+            "Den Hartog ωt/ω_ref, ζt | stroke max (m) |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+            f"| tmd | {d['m_kg']:.4g} | {d['mass_ratio']:g} | {d['x0_m']:g} | {d['k_N_per_m']:.5g} | "
+            f"{d['c_N_s_per_m']:.4g} | {d['freq_ratio_rated']:.4g} | {d['damping_ratio_rated']:.4g} | "
+            + ("n/a" if dh is None else f"{dh['freq_ratio']:.4g}, {dh['damping_ratio']:.4g}")
+            + f" | {_fmt(d['stroke_max_m'], '.3g')} |",
+        ]
+    return [
+        "| family | m (kg) | m/m0 | x0 (m) | r (m) | R (m) | Re (m) | me (kg) | μ required | ωd/ω_ref at rated "
+        "| arc needed (rad) | arc fits (rad) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        f"| {d['family']} | {d['m_kg']:.4g} | {d['mass_ratio']:g} | {d['x0_m']:g} | {d['r_m']:.4g} | {d['R_m']:.4g} | "
+        f"{d['Re_m']:.4g} | {d['me_kg']:.4g} | {d['mu_required']:.4g} | {d['freq_ratio_rated']:.4g} | "
+        f"{d['arc_needed_rad']:.3g} | {d['arc_fits_rad']:.3g} |",
+    ]
+
+
+def _fmt(v, spec: str = ".4g") -> str:
+    return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, spec)
+
+
+def _pct(v) -> str:
+    return "n/a" if v is None else f"{100 * v:.1f} %"
+
+
+def _comparison_lines(comp: dict, roller_family: str) -> list[str]:
+    """report.md's section: the roller beside a TMD of the same mass and x0, per bin."""
+    same, r, t = comp["same"], comp["roller"], comp["tmd"]
+    tags = [
+        k.removeprefix("edge_band_reduction_")
+        for k in comp["per_bin"][0]["roller"]
+        if k.startswith("edge_band_reduction_")
+    ]
+    lines = [
+        "",
+        f"## The {roller_family} roller beside a linear TMD of the same mass and position",
+        "",
+        f"Both at m = {same['m_kg']:.4g} kg (m/m0 {same['mass_ratio']:g}) and x0 = {same['x0_m']:g} m, each at its "
+        f"own optimum on the reduced model. Verification: {comp['verification']}. Robustness: {comp['robustness']}.",
+        "",
+        *_design_table(r["design"]),
+        "",
+        *_design_table(t["design"]),
+        "",
+        "| | roller | TMD |",
+        "|---|---|---|",
+        f"| lifetime damage with / without | {_fmt(r['lifetime_damage_ratio'])} | {_fmt(t['lifetime_damage_ratio'])} |",
+        f"| expected edge-band reduction | {_pct(r['expected_edge_band_reduction'])} | "
+        f"{_pct(t['expected_edge_band_reduction'])} |",
+    ]
+    lines += [
+        f"| expected edge-band reduction, blade frequency x {tag} | "
+        f"{_pct(r['robustness'][tag]['expected_edge_band_reduction'])} | "
+        f"{_pct(t['robustness'][tag]['expected_edge_band_reduction'])} |"
+        for tag in r["robustness"]
+    ]
+    lines += [
+        "",
+        "Per wind bin (DEL: RootMxc1, m = 10; ω/ω_ref: the damper's own frequency at the bin's rotor speed over "
+        "the blade's coupled edgewise frequency there — Table 2's detuning with rotor speed):",
+        "",
+        "| V (m/s) | Ω (rpm) | DEL change roller | DEL change TMD | edge-band cut roller | edge-band cut TMD | "
+        "ωd/ω_ref roller | ωt/ω_ref TMD | " + " | ".join(f"edge-band cut {tag} roller / TMD" for tag in tags) + " |",
+        "|---|---|---|---|---|---|---|---|" + "---|" * len(tags),
+    ]
+    for row in comp["per_bin"]:
+        a, b = row["roller"], row["tmd"]
+        lines.append(
+            f"| {row['V']:g} | {row['rotor_speed_rpm']:.3g} | {_pct(a['DEL_change'])} | {_pct(b['DEL_change'])} | "
+            f"{_pct(a['edge_band_reduction'])} | {_pct(b['edge_band_reduction'])} | {a['freq_ratio']:.4g} | "
+            f"{b['freq_ratio']:.4g} | "
+            + " | ".join(
+                f"{_pct(a['edge_band_reduction_' + tag])} / {_pct(b['edge_band_reduction_' + tag])}" for tag in tags
+            )
+            + " |"
+        )
+    return lines
 
 
 __all__ = ["DesignResult", "DesignSpec", "check", "design", "write"]

@@ -1,23 +1,40 @@
-"""`rollersim design` (rollersim.studies.climate_design): `--quick` end to end, the loads on Dask."""
+"""`rollersim design` (rollersim.studies.climate_design): `--quick` end to end, its reduced model, roller vs TMD."""
 
 import json
+import math
 
 import numpy as np
 import pytest
 import xarray as xr
 from distributed import LocalCluster
 
+from rollersim.blade.simulate import simulate
 from rollersim.cli import app as cli
 from rollersim.studies import climate_design as cd
-from rollersim.turbine.loads import LoadSpec
+from rollersim.turbine.loads import LoadSpec, cached_loads
+from rollersim.turbine.reduced import reduced_inputs
+
+
+@pytest.fixture(scope="module")
+def quick():
+    """The `--quick` design's context with its records and coupled modes (cached loads and linearisations)."""
+    spec = cd.DesignSpec.quick()
+    ctx = cd.check(spec)
+    cd._coupled_modes(ctx, workers=None)
+    ctx.records = cd._run_all(cd.record_channels, cd._load_specs(ctx), scheduler=None, workers=None)
+    for r in ctx.records:
+        cd._reduce(ctx, r)
+        r["weight_unit"] = cd.weight_direction(r["RootMxc1"], r["Azimuth"])
+    ctx.ref_bin = cd._ref_bin(ctx)
+    return ctx
 
 
 def test_design_quick_end_to_end(capsys, tmp_path):
     out = tmp_path / "design"
     assert cli.main(["design", "--quick", "--no-progress", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "phases: loads" in printed
-    assert "reduced model" in printed
+    assert "phases: coupled modes" in printed
+    assert "roller vs TMD" in printed
     d = json.loads((out / "design.json").read_text())
     spec = d["design"]
     # The buildable specification is consistent: R = Re + r, me from eq. (8) for a ball, within the chord.
@@ -27,6 +44,8 @@ def test_design_quick_end_to_end(capsys, tmp_path):
     assert spec["arc_needed_rad"] > 0
     assert spec["arc_fits_rad"] > 0
     assert 0 <= spec["mu_required"] <= 0.06
+    assert d["reduced_model"] == cd.REDUCED_MODEL
+    assert "coupled edgewise frequency in the rotating frame" in d["tuning_reference"]
     red = d["reduced_model_objectives"]
     assert len(red["per_bin"]) == 2
     assert sum(b["probability"] for b in red["per_bin"]) < 1
@@ -38,16 +57,95 @@ def test_design_quick_end_to_end(capsys, tmp_path):
     assert 0.5 < ratio < 1.5
     assert ratio != 1.0
     assert d["turbine16_objectives"] is None  # --quick: turbine13 and the reduced model only
-    for name in ("report.md", "per_bin.png", "lifetime_damage.png", "landscape.png", "loads.nc", "landscape.nc"):
+    for name in ("report.md", "per_bin.png", "lifetime_damage.png", "landscape.png", "roller_vs_tmd.png"):
         assert (out / name).is_file(), name
     with xr.open_dataset(out / "landscape.nc", engine="scipy") as ls:
-        assert ls.sizes["cell"] == 9
-        assert np.all(np.isfinite(ls["objective"].values))
+        mine = ls.where(ls["optimisation"] == 0, drop=True)
+        assert mine.sizes["cell"] == 9
+        assert np.all(mine["is_tmd"].values == 0)
+        assert np.all(np.isfinite(mine["objective"].values))
         # The design is at least as good as the grid's best admissible cell.
-        best = float(ls["objective"].where(ls["admissible"] == 1).min())
-    assert cd.OBJECTIVE_TEXT["damage"] in (out / "report.md").read_text()
+        best = float(mine["objective"].where(mine["admissible"] == 1).min())
+        # Beside it: the TMD's 3 x 3 grid and Den Hartog's tuning.
+        assert int((ls["optimisation"] == 1).sum()) == 10
+    report = (out / "report.md").read_text()
+    assert cd.OBJECTIVE_TEXT["damage"] in report
+    assert "beside a linear TMD of the same mass and position" in report
     assert d["objective"] == "damage"
     assert red["lifetime_damage_ratio"] <= best + 1e-12
+
+
+def test_design_quick_tmd_end_to_end_beside_its_roller(capsys, tmp_path):
+    out = tmp_path / "design"
+    assert cli.main(["design", "--quick", "--family", "tmd", "--no-progress", "--out", str(out)]) == 0
+    assert "design of a linear TMD" in capsys.readouterr().out
+    d = json.loads((out / "design.json").read_text())
+    t = d["design"]
+    assert t["family"] == "tmd"
+    # A spring that gives the tuned frequency in operation: k = m (ωt² + Ω²) at rated speed.
+    assert t["k_N_per_m"] / t["m_kg"] - t["omega_t_rated_rad_s"] ** 2 == pytest.approx((12.1 * math.pi / 30) ** 2)
+    assert t["c_N_s_per_m"] == pytest.approx(2 * t["damping_ratio_rated"] * t["m_kg"] * t["omega_t_rated_rad_s"])
+    assert t["den_hartog"]["freq_ratio"] < 1  # Den Hartog: ωt/ωp = 1/(1 + μ)
+    assert "TMD is verified on the reduced model only" in " ".join(d["notes"])
+    comp = d["roller_vs_tmd"]
+    # Same mass and position; the roller beside it is the default family's, its own design.
+    assert comp["roller"]["design"]["family"] == cd.DEFAULT_ROLLER
+    for side in ("roller", "tmd"):
+        assert comp[side]["design"]["m_kg"] == pytest.approx(t["m_kg"], rel=1e-12)
+        assert comp[side]["design"]["x0_m"] == t["x0_m"]
+    # The chosen side is the design's own figures; the roller's are computed, not copied from them.
+    for row, mine in zip(comp["per_bin"], d["reduced_model_objectives"]["per_bin"], strict=True):
+        assert row["tmd"]["edge_band_reduction"] == pytest.approx(mine["edge_band_reduction"], rel=1e-12)
+        assert row["roller"]["edge_band_reduction"] != row["tmd"]["edge_band_reduction"]
+        assert row["roller"]["DEL_RootMxc1_with_kNm"] != row["tmd"]["DEL_RootMxc1_with_kNm"]
+        assert row["roller"]["DEL_RootMxc1_with_kNm"] > 0
+        # Detuning with rotor speed: the roller's frequency follows Ω (eq. 24), the TMD's hardly moves.
+        assert row["roller"]["damper_hz"] != pytest.approx(row["tmd"]["damper_hz"], rel=1e-3)
+    lo, hi = comp["per_bin"]
+    assert lo["rotor_speed_rpm"] < hi["rotor_speed_rpm"]
+    ratio_roller = lo["roller"]["damper_hz"] / hi["roller"]["damper_hz"]
+    assert ratio_roller == pytest.approx(lo["rotor_speed_rpm"] / hi["rotor_speed_rpm"], rel=1e-12)
+    assert lo["tmd"]["damper_hz"] > hi["tmd"]["damper_hz"]  # less centrifugal softening at the lower speed
+    report = (out / "report.md").read_text()
+    assert "| V (m/s) | Ω (rpm) | DEL change roller | DEL change TMD" in report
+
+
+def test_the_design_reduced_model_is_the_consistent_model_simulated(quick):
+    # One roller and one TMD cell of the grid, on the first record: the design's edge band is what `simulate`
+    # gives on the consistent reduced model of the same load (`reduced_inputs`) with the same damper.
+    ctx = quick
+    cells = [cd._cell(ctx, 45.0, 0.02, 1.0, 0.03), cd._tmd_cell(ctx, 45.0, 0.02, 1.0, 0.06)]
+    runs = cd._reduced_runs(ctx, ctx.records, cells)
+    spec = cd._load_specs(ctx)[0]
+    inputs = reduced_inputs(cached_loads(spec), model="consistent", **ctx.spec.linearization)
+    blade = inputs.blade(45.0)
+    assert blade.omega_ref == inputs.edge.frequency
+    dt = ctx.spec.dt
+    q0 = simulate(blade, None, inputs.excitation, initial=inputs.initial_state(False)).q
+    assert runs[0][0]["band0"] == pytest.approx(cd.band_std(q0, dt, ctx.edge_band), rel=1e-9)
+    for j, cell in enumerate(cells):
+        run = simulate(blade, cell.damper, inputs.excitation, initial=inputs.initial_state(True), design_checked=True)
+        # The batched kernel and simulate's integrate the same RK4 steps; a roller's sign friction sticks and
+        # slips at the same steps unless a rounding difference crosses θ̇ = 0, so 1e-6 relative.
+        assert runs[0][j]["band"] == pytest.approx(cd.band_std(run.q, dt, ctx.edge_band), rel=1e-6)
+        assert runs[0][j]["band"] != pytest.approx(runs[0][j]["band0"], rel=1e-3)
+
+
+def test_the_robustness_check_moves_the_blade_frequency_by_ten_percent(quick):
+    ctx = quick
+    rec = ctx.records[0]
+    nominal = cd._record_blade(ctx, rec, 45.0)
+    cell = cd._tmd_cell(ctx, 45.0, 0.02, 1.0, 0.06)
+    bands = {}
+    for s in (0.9, 1.0, 1.1):
+        b = cd._record_blade(ctx, rec, 45.0, s)
+        rotating = math.sqrt(b.k0 / b.m0 - b.Omega**2)  # eq. (21)
+        assert rotating == pytest.approx(s * math.sqrt(nominal.k0 / nominal.m0 - nominal.Omega**2), rel=1e-12)
+        assert b.zeta0 == nominal.zeta0
+        bands[s] = cd._reduced_runs(ctx, ctx.records[:1], [cell], s)[0][0]
+    # Another blade: its undamped edge band and the TMD's effect both change.
+    assert len({round(v["band0"], 12) for v in bands.values()}) == 3
+    assert len({round(v["band"] / v["band0"], 9) for v in bands.values()}) == 3
 
 
 def test_the_loads_on_a_dask_cluster_are_the_local_ones():
@@ -60,4 +158,6 @@ def test_the_loads_on_a_dask_cluster_are_the_local_ones():
         assert a["key"] == b["key"]
         for name in (*cd.LOAD_CHANNELS, "t"):
             assert np.array_equal(a[name], b[name]), name
+        for name, v in a["turbine"]["variables"].items():
+            assert np.array_equal(v, b["turbine"]["variables"][name]), name
     assert local[0]["key"] != local[1]["key"]  # in order: seed 1, then seed 2
