@@ -49,6 +49,8 @@ the landscape and flagged, never ranked.
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
+import ctypes
 import functools
 import hashlib
 import json
@@ -379,6 +381,39 @@ def _reduce(ctx: _Context, rec: dict) -> None:
     inputs = reduced_inputs(ds, model="consistent", **ctx.spec.linearization)
     rec |= {"F": np.asarray(inputs.excitation.f0, float), "initial": inputs.initial}
     rec["reduced"] = replace(inputs, excitation=None)  # the record's arrays are kept once, in rec["F"]
+
+
+@contextlib.contextmanager
+def single_threaded_blas():
+    """OpenBLAS on one thread within the block (numpy's and scipy's), restored after it.
+
+    The design's own threads (or processes) do the parallel work; a multi-threaded BLAS inside each of them
+    oversubscribes the cores: the modal analyses (LAPACK eigh) of every turbine run's set-up took 0.07 s on two
+    BLAS threads and 0.015 s on one, each, on an idle 2-core machine, and up to 1.5 s with two design threads on a
+    loaded one (measured). Linux only (the libraries are found in /proc/self/maps); a no-op elsewhere.
+    """
+    restore = []
+    try:
+        with open("/proc/self/maps", encoding="utf-8", errors="replace") as f:
+            paths = sorted({ln.split()[-1] for ln in f if "openblas" in ln.lower() and ln.split()[-1].startswith("/")})
+    except OSError:
+        paths = []
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in ("scipy_openblas_{}_num_threads64_", "scipy_openblas_{}_num_threads", "openblas_{}_num_threads"):
+            setter, getter = getattr(lib, name.format("set"), None), getattr(lib, name.format("get"), None)
+            if setter is not None and getter is not None:
+                restore.append((setter, int(getter())))
+                setter(1)
+                break
+    try:
+        yield
+    finally:
+        for setter, n in restore:
+            setter(n)
 
 
 def _coupled_modes(ctx: _Context, *, workers: int | None, progress=None) -> None:
@@ -943,18 +978,20 @@ def _verify(ctx: _Context, specs: list, records: list[dict], cell: Cell, *, sche
 
 
 #: Wind speeds (m/s) whose nearest bin centres are linearised: below rated, above it, and high in region 3. One
-#: linearisation of the coupled turbine takes 1-2 min on a shared 2-core machine, so not every bin is.
+#: linearisation of the coupled turbine at 12 azimuths takes 1-2 min on a shared 2-core machine, so not every
+#: bin is (at the design's `LINEARIZATION` points, 10-20 s).
 LINEARIZED_SPEEDS = (8.0, 14.0, 20.0)
 
 
-def _linearization_key(V: float, damper, x0: float, friction_rate: float | None) -> str:
+def _linearization_key(V: float, damper, x0: float, friction_rate: float | None, points: dict | None = None) -> str:
     """sha256 of a linearisation's inputs: V, the damper, x0, the turbine models' seals and the turbine room's code."""
     from pathlib import Path  # noqa: PLC0415
 
     from rollersim.core.artefacts import load_model  # noqa: PLC0415
 
     h = hashlib.sha256()
-    ident = {"V": V, "damper": None if damper is None else asdict(damper), "x0": x0, "rate": friction_rate, "v": 2}
+    ident = {"V": V, "damper": None if damper is None else asdict(damper), "x0": x0, "rate": friction_rate, "v": 3}
+    ident["points"] = dict(sorted((points or {}).items()))
     ident |= {m: load_model(m).manifest["manifest_sha256"] for m in ("turbine13", "turbine16")}
     h.update(json.dumps(ident, sort_keys=True, default=str).encode())
     pkg = Path(__file__).resolve().parents[1]
@@ -963,13 +1000,17 @@ def _linearization_key(V: float, damper, x0: float, friction_rate: float | None)
     return h.hexdigest()
 
 
-def _edge_modes(V: float, damper, x0: float, friction_rate: float | None = None) -> dict:
-    """The edgewise modes of the linearised turbine at V (Hz, rotating-frame damping ratio), cached by their key."""
+def _edge_modes(V: float, damper, x0: float, friction_rate: float | None = None, points: dict | None = None) -> dict:
+    """The edgewise modes of the linearised turbine at V (Hz, rotating-frame damping ratio), cached by their key.
+
+    `points`: `linearize`'s n_azimuth and t_settle (`LINEARIZATION`; default its own).
+    """
     from rollersim.core.artefacts import cache_dir  # noqa: PLC0415
     from rollersim.core.outputs import atomic_write_text  # noqa: PLC0415
     from rollersim.turbine.aeroelastic import linearize  # noqa: PLC0415
 
-    key = _linearization_key(V, damper, x0, friction_rate)
+    points = points or {}
+    key = _linearization_key(V, damper, x0, friction_rate, points)
     path = cache_dir() / "design" / f"lin-{key}.json"
     try:
         got = json.loads(path.read_text())
@@ -978,7 +1019,7 @@ def _edge_modes(V: float, damper, x0: float, friction_rate: float | None = None)
     except (OSError, ValueError):
         pass  # computed below
     modes = {}
-    for m in linearize(V, damper=damper, x0=x0, friction_rate=friction_rate).modes:
+    for m in linearize(V, damper=damper, x0=x0, friction_rate=friction_rate, **points).modes:
         if m.label.startswith("edge") and m.label not in modes:
             modes[m.label] = {"hz": m.damped_hz, "rotating_damping_ratio": m.rotating_damping_ratio}
     atomic_write_text(path, json.dumps({"key": key, "modes": modes}))
@@ -993,17 +1034,23 @@ def _linearized(ctx: _Context, cell: Cell, ev: Evaluation) -> list[dict]:
     """
     damper = cell.build.damper(cell.mu)
     speeds = sorted({float(ctx.centres[np.argmin(np.abs(ctx.centres - v))]) for v in LINEARIZED_SPEEDS})
-    rows = []
+    items = []
     for V in speeds:
-        row = {"V": V}
         for tag, d in (("without", None), ("with", damper)):
             rate = None if d is None else float(ev.theta_dot_amp[int(np.argmin(np.abs(ctx.centres - V)))])
             rate = rate if rate is not None and math.isfinite(rate) and rate > 0 else None
-            row |= {f"{label}_{tag}": v for label, v in _edge_modes(V, d, cell.x0, rate).items()}
-            if d is not None:
-                row["friction_rate_rad_s"] = rate
-        rows.append(row)
-    return rows
+            items.append((V, tag, d, rate))
+    # Each linearisation on a thread of its own (the compiled settling run and LAPACK release the GIL).
+    got = _run_all(
+        lambda it: _edge_modes(it[0], it[2], cell.x0, it[3], ctx.spec.linearization), items, scheduler=None,
+        workers=None,
+    )  # fmt: skip
+    rows = {V: {"V": V} for V in speeds}
+    for (V, tag, d, rate), modes in zip(items, got, strict=True):
+        rows[V] |= {f"{label}_{tag}": v for label, v in modes.items()}
+        if d is not None:
+            rows[V]["friction_rate_rad_s"] = rate
+    return list(rows.values())
 
 
 # -------------------------------------------------------------------------------------------------- design
@@ -1326,7 +1373,15 @@ def design(
     progress: bool = False,
     ctx: _Context | None = None,
 ) -> DesignResult:
-    """Design a damper for `spec` (module docstring): coupled modes, loads, reduced-model optima, checks."""
+    """Design a damper for `spec` (module docstring): coupled modes, loads, reduced-model optima, checks.
+
+    BLAS runs single-threaded meanwhile (`single_threaded_blas`): the design's threads are the parallelism.
+    """
+    with single_threaded_blas():
+        return _design(spec, scheduler=scheduler, workers=workers, progress=progress, ctx=ctx)
+
+
+def _design(spec: DesignSpec, *, scheduler, workers, progress, ctx) -> DesignResult:
     from rollersim.core.progress import Progress  # noqa: PLC0415
 
     ctx = ctx or check(spec)

@@ -1,10 +1,12 @@
 """`rollersim design` (rollersim.studies.climate_design): `--quick` end to end, its reduced model, roller vs TMD."""
 
+import ctypes
 import json
 import math
 
 import numpy as np
 import pytest
+import scipy.linalg  # noqa: F401  (scipy's own OpenBLAS loaded, for the BLAS test)
 import xarray as xr
 from distributed import LocalCluster
 
@@ -161,3 +163,19 @@ def test_the_loads_on_a_dask_cluster_are_the_local_ones():
         for name, v in a["turbine"]["variables"].items():
             assert np.array_equal(v, b["turbine"]["variables"][name]), name
     assert local[0]["key"] != local[1]["key"]  # in order: seed 1, then seed 2
+
+
+def test_blas_runs_on_one_thread_within_the_design_and_is_restored():
+    libs = {}
+    with open("/proc/self/maps") as f:
+        for line in f:
+            path = line.split()[-1]
+            if "openblas" in path.lower() and path.startswith("/"):
+                libs[path] = ctypes.CDLL(path)
+    getters = [getattr(lib, n) for lib in libs.values() for n in ("scipy_openblas_get_num_threads64_",
+               "scipy_openblas_get_num_threads") if hasattr(lib, n)]  # fmt: skip
+    assert getters  # numpy's and scipy's OpenBLAS are found
+    before = [g() for g in getters]
+    with cd.single_threaded_blas():
+        assert [g() for g in getters] == [1] * len(getters)
+    assert [g() for g in getters] == before
