@@ -416,17 +416,43 @@ def single_threaded_blas():
             setter(n)
 
 
-def _coupled_modes(ctx: _Context, *, workers: int | None, progress=None) -> None:
-    """The coupled edgewise mode at every bin centre (`coupled_edge`, cached on disk), into `ctx.modes`."""
+def _modes_and_loads(ctx: _Context, *, scheduler: str | None, workers: int | None, progress=None) -> list[dict]:
+    """The coupled edgewise mode of every bin centre (into `ctx.modes`) and the records of every load (returned).
+
+    `coupled_edge` (cached on disk) at each bin centre, `record_channels` for each `_load_specs` item. On local
+    threads both run in one pool, the first linearisation and the first load together before the rest: they
+    compile different loops (a cold cache), and two threads never build the same library at once (each would
+    build it in full). With `scheduler` the loads go to the Dask cluster after the linearisations here.
+    """
     from rollersim.turbine.reduced import coupled_edge  # noqa: PLC0415
 
-    if not ctx.consistent:
-        ctx.modes = [None] * ctx.centres.size
-        return
+    specs = _load_specs(ctx)
     lin = ctx.spec.linearization
-    ctx.modes = _run_all(
-        lambda V: coupled_edge(float(V), **lin), list(ctx.centres), scheduler=None, workers=workers, progress=progress
-    )
+    centres = [float(V) for V in ctx.centres] if ctx.consistent else []
+
+    def one(item):
+        kind, what = item
+        return coupled_edge(what, **lin) if kind == "mode" else record_channels(what)
+
+    items = [("mode", V) for V in centres] + [("load", sp) for sp in specs]
+    lead = [0, len(centres)] if centres else [0]
+    rest = [k for k in range(len(items)) if k not in lead]
+    total = len(items)
+
+    def part(done: int):
+        return None if progress is None else lambda k, _n: progress(done + k, total)
+
+    if scheduler is None:
+        got = _run_all(one, [items[k] for k in lead], scheduler=None, workers=workers, progress=part(0))
+        got += _run_all(one, [items[k] for k in rest], scheduler=None, workers=workers, progress=part(len(lead)))
+        out = dict(zip(lead + rest, got, strict=True))
+        results = [out[k] for k in range(total)]
+    else:
+        modes = _run_all(one, items[: len(centres)], scheduler=None, workers=workers, progress=part(0))
+        loads = _run_all(record_channels, specs, scheduler=scheduler, workers=None, progress=part(len(centres)))
+        results = modes + loads
+    ctx.modes = results[: len(centres)] if centres else [None] * ctx.centres.size
+    return results[len(centres) :]
 
 
 def _run_all(fn: Callable, items: list, *, scheduler: str | None, workers: int | None, progress=None) -> list:
@@ -1392,19 +1418,10 @@ def _design(spec: DesignSpec, *, scheduler, workers, progress, ctx) -> DesignRes
         return Progress(what, unit=unit) if progress else None
 
     t0 = time.perf_counter()
-    b = bar("design coupled modes (linearisation)", "bin")
-    try:
-        _coupled_modes(ctx, workers=workers, progress=b)
-    finally:
-        if b is not None:
-            b.close()
-    phases["coupled modes"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
     specs = _load_specs(ctx)
-    b = bar("design loads (turbine13)")
+    b = bar("design coupled modes and loads (linearisation, turbine13)", "task")
     try:
-        records = _run_all(record_channels, specs, scheduler=scheduler, workers=workers, progress=b)
+        records = _modes_and_loads(ctx, scheduler=scheduler, workers=workers, progress=b)
     finally:
         if b is not None:
             b.close()
@@ -1413,7 +1430,7 @@ def _design(spec: DesignSpec, *, scheduler, workers, progress, ctx) -> DesignRes
         r["weight_unit"] = weight_direction(r["RootMxc1"], r["Azimuth"])
     ctx.records = records
     ctx.ref_bin = _ref_bin(ctx)
-    phases["loads"] = time.perf_counter() - t0
+    phases["coupled modes and loads"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
 

@@ -22,8 +22,8 @@ def quick():
     """The `--quick` design's context with its records and coupled modes (cached loads and linearisations)."""
     spec = cd.DesignSpec.quick()
     ctx = cd.check(spec)
-    cd._coupled_modes(ctx, workers=None)
-    ctx.records = cd._run_all(cd.record_channels, cd._load_specs(ctx), scheduler=None, workers=None)
+    ctx.records = cd._modes_and_loads(ctx, scheduler=None, workers=None)
+    assert [e.wind_speed for e in ctx.modes] == list(ctx.centres)
     for r in ctx.records:
         cd._reduce(ctx, r)
         r["weight_unit"] = cd.weight_direction(r["RootMxc1"], r["Azimuth"])
@@ -35,7 +35,7 @@ def test_design_quick_end_to_end(capsys, tmp_path):
     out = tmp_path / "design"
     assert cli.main(["design", "--quick", "--no-progress", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "phases: coupled modes" in printed
+    assert "phases: coupled modes and loads" in printed
     assert "roller vs TMD" in printed
     d = json.loads((out / "design.json").read_text())
     spec = d["design"]
