@@ -39,14 +39,14 @@ def design(out: Callable[[str], None] = print, quick: bool = False) -> dict:
         cache = Path(tmp) / "cache"
         runs = {tag: _run(Path(tmp) / tag, cache, quick) for tag in ("cold", "warm")}
     out(f"rollersim bench design ({name}): wall time (s) of the default `rollersim design`, cold then warm")
-    out("phase".ljust(20) + "cold".rjust(10) + "share".rjust(8) + "warm".rjust(10) + "share".rjust(8))
+    out("phase".ljust(26) + "cold".rjust(10) + "share".rjust(8) + "warm".rjust(10) + "share".rjust(8))
     for phase in runs["cold"][1]:
         cells = ""
         for tag in ("cold", "warm"):
             wall, phases = runs[tag]
             cells += f"{phases[phase]:10.1f}{100 * phases[phase] / wall:7.0f}%"
-        out(phase.ljust(20) + cells)
-    out("whole command".ljust(20) + "".join(f"{runs[t][0]:10.1f}{100:7.0f}%" for t in ("cold", "warm")))
+        out(phase.ljust(26) + cells)
+    out("whole command".ljust(26) + "".join(f"{runs[t][0]:10.1f}{100:7.0f}%" for t in ("cold", "warm")))
     targets = [("cold", TARGET_QUICK_COLD_S)] if quick else [("cold", TARGET_COLD_S), ("warm", TARGET_WARM_S)]
     for tag, target in targets:
         wall = runs[tag][0]

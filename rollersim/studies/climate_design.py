@@ -986,7 +986,12 @@ def _verify(ctx: _Context, specs: list, records: list[dict], cell: Cell, *, sche
         ident = {"load": records[i]["key"], "damper": asdict(damper), "x0": cell.x0, "band": band, "v": 1}
         key = hashlib.sha256(json.dumps(ident, sort_keys=True, default=str).encode()).hexdigest()
         items.append((specs[i], damper, cell.x0, band, key))
-    got = _run_all(_verify_one, items, scheduler=scheduler, workers=workers, progress=progress)
+    # The first run alone (a cold cache compiles turbine16's loop in it), then the rest together.
+    got = _run_all(_verify_one, items[:1], scheduler=scheduler, workers=workers, progress=progress)
+    got += _run_all(
+        _verify_one, items[1:], scheduler=scheduler, workers=workers,
+        progress=None if progress is None else lambda k, n: progress(k + 1, n + 1),
+    )  # fmt: skip
     nb = ctx.centres.size
     S, S0, T = np.zeros(nb), np.zeros(nb), np.zeros(nb)
     bw, b0, th, ro = (np.zeros(nb) for _ in range(4))
@@ -1066,11 +1071,14 @@ def _linearized(ctx: _Context, cell: Cell, ev: Evaluation) -> list[dict]:
             rate = None if d is None else float(ev.theta_dot_amp[int(np.argmin(np.abs(ctx.centres - V)))])
             rate = rate if rate is not None and math.isfinite(rate) and rate > 0 else None
             items.append((V, tag, d, rate))
-    # Each linearisation on a thread of its own (the compiled settling run and LAPACK release the GIL).
-    got = _run_all(
-        lambda it: _edge_modes(it[0], it[2], cell.x0, it[3], ctx.spec.linearization), items, scheduler=None,
-        workers=None,
-    )  # fmt: skip
+
+    # On two threads (the compiled settling run and LAPACK release the GIL): the first pair (without, with: two
+    # loops to compile on a cold cache) before the rest, so that no library is built twice at once.
+    def modes(it):
+        return _edge_modes(it[0], it[2], cell.x0, it[3], ctx.spec.linearization)
+
+    got = _run_all(modes, items[:2], scheduler=None, workers=None)
+    got += _run_all(modes, items[2:], scheduler=None, workers=None)
     rows = {V: {"V": V} for V in speeds}
     for (V, tag, d, rate), modes in zip(items, got, strict=True):
         rows[V] |= {f"{label}_{tag}": v for label, v in modes.items()}
