@@ -7,16 +7,16 @@ design's mass and position, each at its own optimum, and puts the two side by si
 
 The phases (each timed, `DesignResult.phases`):
 
-1. **coupled modes**: the consistent reduced model's blade at every bin centre: the coupled edgewise mode of the
-   aeroelastic linearisation (`rollersim.turbine.reduced.coupled_edge`, cached on disk; `quick` and the full
-   design linearise at `LINEARIZATION` points). The shipped NREL 5 MW only: a user's deck takes the open-loop
-   model `REDUCED_MODEL_DECK` instead.
-2. **loads**: the power-production fatigue set (IEC 61400-1 Ed. 3, Table 2, DLC 1.2): turbine13 in the normal
-   turbulence model (clause 6.3.1.3) of the climate's turbulence class at the centre of every wind bin from
-   cut-in to cut-out (`rollersim.wind.climate.design_bins`), `seeds` seeds per bin, `t` s each, cached by the
-   hash of what each depends on (`rollersim.turbine.loads.cached_loads`: a killed design resumes where it
-   stopped), on local threads or on a Dask cluster.
-3. **reduced model**: every design of the grid (position x0, mass, tuning ω/ω_ref at rated rotor speed, and μ of
+1. **coupled modes and loads** (one pool of local threads, `_modes_and_loads`): the consistent reduced model's
+   blade at every bin centre, the coupled edgewise mode of the aeroelastic linearisation
+   (`rollersim.turbine.reduced.coupled_edge`, cached on disk, at the `LINEARIZATION` points; the shipped
+   NREL 5 MW only: a user's deck takes the open-loop model `REDUCED_MODEL_DECK` instead); and the
+   power-production fatigue set (IEC 61400-1 Ed. 3, Table 2, DLC 1.2): turbine13 in the normal turbulence
+   model (clause 6.3.1.3) of the climate's turbulence class at the centre of every wind bin from cut-in to
+   cut-out (`rollersim.wind.climate.design_bins`), `seeds` seeds per bin, `t` s each, cached by the hash of
+   what each depends on (`rollersim.turbine.loads.cached_loads`: a killed design resumes where it stopped),
+   on local threads or on a Dask cluster. BLAS runs on one thread meanwhile (`single_threaded_blas`).
+2. **reduced model**: every design of the grid (position x0, mass, tuning ω/ω_ref at rated rotor speed, and μ of
    a roller or the damping ratio ζt of a TMD) on every record, on the consistent reduced model of the record
    (`REDUCED_MODEL`, `rollersim.turbine.reduced.reduced_inputs`): the turbine's blade at the bin's coupled
    edgewise mode (c_a, k_a in the loop), driven by the record's excitation f_exc
@@ -33,10 +33,10 @@ The phases (each timed, `DesignResult.phases`):
    edge-band reduction of q (probability-weighted over the bins); the best admissible cell of the grid (a TMD's
    grid holds Den Hartog's tuning too, `LinearTMD.from_den_hartog`) is refined by Nelder–Mead. Both designs are
    then evaluated on the blade with its edgewise frequency moved by ±10 % (`ROBUSTNESS`).
-4. **verification**: a chosen roller in turbine16 at every bin (the first `verify_seeds` seeds), against
+3. **verification**: a chosen roller in turbine16 at every bin (the first `verify_seeds` seeds), against
    turbine13 on the same wind: RootMxc1's DEL and the edge-band std of IPDefl1. A TMD is verified on the reduced
    model only: no coupled turbine model with a TMD exists.
-5. **linearisation**: the edgewise modes' aeroelastic damping with and without a chosen roller at three bin
+4. **linearisation**: the edgewise modes' aeroelastic damping with and without a chosen roller at three bin
    centres (`LINEARIZED_SPEEDS`; `rollersim.turbine.aeroelastic.linearize`, the shipped NREL 5 MW only), cached.
 
 Admissible designs: a roller buildable (`rollersim.blade.buildability.realise` in the section at x0, and the
