@@ -54,7 +54,10 @@ def test_a_deck_the_turbine_model_cannot_take_is_refused(capsys, tmp_path):
 
 
 def test_other_options_are_refused_with_their_range(capsys, tmp_path):
-    assert "--family = 'disc'" in _refused(capsys, tmp_path, "--family", "disc")
+    line = _refused(capsys, tmp_path, "--family", "disc")
+    assert "--family = 'disc'; allowed: ball, cylinder, flywheel, tmd" in line
+    line = _refused(capsys, tmp_path, "--family", "tmd", "--damping-ratio", "0.05,1.5")
+    assert "--damping-ratio = 1.5 is outside the allowed range [0, 1]" in line
     assert "--objective" in _refused(capsys, tmp_path, "--objective", "cost")
     assert "IEC wind class" in _refused(capsys, tmp_path, "--iec-class", "IV")
     assert "--weibull" in _refused(capsys, tmp_path, "--weibull", "2")
