@@ -361,6 +361,18 @@ def record_channels(spec) -> dict:
     return out
 
 
+def fast_length(n: int) -> int:
+    """The largest 5-smooth length ≤ `n` (only factors 2, 3, 5): an FFT of it is fast."""
+    for m in range(n, 0, -1):
+        k = m
+        for p in (2, 3, 5):
+            while k % p == 0:
+                k //= p
+        if k == 1:
+            return m
+    return n
+
+
 def _reduce(ctx: _Context, rec: dict) -> None:
     """Give the record `rec` its reduced model: ``"F"`` (the excitation, N), ``"initial"`` (q, q̇) and ``"reduced"``.
 
@@ -373,13 +385,21 @@ def _reduce(ctx: _Context, rec: dict) -> None:
     from rollersim.turbine.reduced import reduced_inputs  # noqa: PLC0415
 
     turbine = rec.pop("turbine", None)
+    # The record cut to the longest 5-smooth length: the FFTs of every cell's transfer then take milliseconds
+    # (60001 = 29 x 2069 samples of a 600-s record: 64 ms an rfft-irfft pair; 60000: 3 ms, measured).
+    n = fast_length(rec["t"].size)
+    t_full = rec["t"]
+    for k in (*LOAD_CHANNELS, "t"):
+        rec[k] = rec[k][:n]
+    rec["S0"] = cycle_sum(rec["RootMxc1"], WOEHLER_BLADE)
+    rec["M0_fft"] = np.fft.rfft(rec["RootMxc1"])
     if not ctx.consistent:
         rec |= {"F": rec["f0aero_1"], "initial": (0.0, 0.0), "reduced": None}
         return
-    ds = xr.Dataset({k: ("t", v) for k, v in turbine["variables"].items()}, coords={"t": rec["t"]})
+    ds = xr.Dataset({k: ("t", v) for k, v in turbine["variables"].items()}, coords={"t": t_full})
     ds.attrs.update(turbine["attrs"])
     inputs = reduced_inputs(ds, model="consistent", **ctx.spec.linearization)
-    rec |= {"F": np.asarray(inputs.excitation.f0, float), "initial": inputs.initial}
+    rec |= {"F": np.asarray(inputs.excitation.f0, float)[:n], "initial": inputs.initial}
     rec["reduced"] = replace(inputs, excitation=None)  # the record's arrays are kept once, in rec["F"]
 
 
@@ -563,9 +583,14 @@ def damper_transfer(q0: np.ndarray, q: np.ndarray, dt: float) -> tuple[np.ndarra
     return f, Pxy / np.where(Pxx > 0, Pxx, np.inf)
 
 
-def apply_transfer(x: np.ndarray, dt: float, f_H: np.ndarray, H: np.ndarray, band: tuple[float, float]) -> np.ndarray:
-    """`x` with its Fourier components within `band` (Hz) multiplied by H (interpolated), the rest unchanged."""
-    X = np.fft.rfft(x)
+def apply_transfer(
+    x: np.ndarray, dt: float, f_H: np.ndarray, H: np.ndarray, band: tuple[float, float], *, X: np.ndarray | None = None
+) -> np.ndarray:
+    """`x` with its Fourier components within `band` (Hz) multiplied by H (interpolated), the rest unchanged.
+
+    `X`: ``np.fft.rfft(x)`` when the caller has it (a record's, shared by every cell).
+    """
+    X = np.fft.rfft(x) if X is None else X.copy()
     f = np.fft.rfftfreq(x.size, dt)
     sel = (f >= band[0]) & (f <= band[1])
     X[sel] *= np.interp(f[sel], f_H, H.real) + 1j * np.interp(f[sel], f_H, H.imag)
@@ -882,14 +907,13 @@ def evaluate(ctx: _Context, records: list[dict], runs: list[list[dict]], j: int,
         row = rows[j]
         dur = float(rec["t"][-1] - rec["t"][0])
         dt = float(rec["t"][1] - rec["t"][0])
-        M0 = rec["RootMxc1"]
-        S0[b] += cycle_sum(M0, WOEHLER_BLADE)
+        S0[b] += rec["S0"]
         T[b] += dur
         if row["H"] is None:
             S[b] = math.inf
         else:
             # The damper's change of the edgewise motion, as root moment (N m → kN m by K in kN m/m).
-            M = apply_transfer(M0, dt, *row["H"], band) + weight * rec["weight_unit"]
+            M = apply_transfer(rec["RootMxc1"], dt, *row["H"], band, X=rec["M0_fft"]) + weight * rec["weight_unit"]
             S[b] += cycle_sum(M, WOEHLER_BLADE)
         bw[b] += row["band"] ** 2 / ctx.spec.seeds
         b0[b] += row["band0"] ** 2 / ctx.spec.seeds
@@ -951,7 +975,7 @@ def _verify_one(item) -> dict:
     from rollersim.turbine.loads import deck_of  # noqa: PLC0415
     from rollersim.turbine.run import turbine  # noqa: PLC0415
 
-    spec, damper, x0, band, key = item
+    spec, damper, x0, band, key, n = item
     path = cache_dir() / "design" / f"verify-{key}.json"
     if path.is_file():
         try:
@@ -962,12 +986,12 @@ def _verify_one(item) -> dict:
             pass  # recomputed below and rewritten
     deck = {} if spec.deck is None else {"turbine": deck_of(spec.deck).structure, "aero": deck_of(spec.deck).aero}
     r = turbine(spec.field(), spec.t, dt=spec.dt, t_settle=spec.t_settle, damper=damper, x0=x0, **deck)
-    th = np.asarray(r["theta1"], float)
+    th = np.asarray(r["theta1"], float)[:n]
     got = {
         "key": key,
-        "S": cycle_sum(np.asarray(r["RootMxc1"], float), WOEHLER_BLADE),
-        "T": float(r.t[-1] - r.t[0]),
-        "band": band_std(np.asarray(r["IPDefl1"], float), spec.dt, band),
+        "S": cycle_sum(np.asarray(r["RootMxc1"], float)[:n], WOEHLER_BLADE),
+        "T": float(r.t[n - 1] - r.t[0]),
+        "band": band_std(np.asarray(r["IPDefl1"], float)[:n], spec.dt, band),
         "theta_max": float(np.max(np.abs(th))),
         "rotations": float(roller_rotations(th)),
     }
@@ -983,9 +1007,10 @@ def _verify(ctx: _Context, specs: list, records: list[dict], cell: Cell, *, sche
     chosen = [i for i, sp in enumerate(specs) if sp.seed <= s.verify_seeds]
     items = []
     for i in chosen:
-        ident = {"load": records[i]["key"], "damper": asdict(damper), "x0": cell.x0, "band": band, "v": 1}
+        n = records[i]["t"].size  # the record's length in the design (`fast_length`)
+        ident = {"load": records[i]["key"], "damper": asdict(damper), "x0": cell.x0, "band": band, "n": n, "v": 2}
         key = hashlib.sha256(json.dumps(ident, sort_keys=True, default=str).encode()).hexdigest()
-        items.append((specs[i], damper, cell.x0, band, key))
+        items.append((specs[i], damper, cell.x0, band, key, n))
     # The first run alone (a cold cache compiles turbine16's loop in it), then the rest together.
     got = _run_all(_verify_one, items[:1], scheduler=scheduler, workers=workers, progress=progress)
     got += _run_all(

@@ -12,6 +12,7 @@ from distributed import LocalCluster
 
 from rollersim.blade.simulate import simulate
 from rollersim.cli import app as cli
+from rollersim.loads.record import LoadRecord
 from rollersim.studies import climate_design as cd
 from rollersim.turbine.loads import LoadSpec, cached_loads
 from rollersim.turbine.reduced import reduced_inputs
@@ -123,10 +124,15 @@ def test_the_design_reduced_model_is_the_consistent_model_simulated(quick):
     blade = inputs.blade(45.0)
     assert blade.omega_ref == inputs.edge.frequency
     dt = ctx.spec.dt
-    q0 = simulate(blade, None, inputs.excitation, initial=inputs.initial_state(False)).q
+    # The design cuts each record to its longest 5-smooth length (6000 of the 6001 samples here).
+    n = ctx.records[0]["t"].size
+    assert n == cd.fast_length(inputs.excitation.t.size) == 6000
+    exc = inputs.excitation
+    load = LoadRecord(t=exc.t[:n], f0=exc.f0[:n], label=exc.label, synthetic=False)
+    q0 = simulate(blade, None, load, initial=inputs.initial_state(False)).q
     assert runs[0][0]["band0"] == pytest.approx(cd.band_std(q0, dt, ctx.edge_band), rel=1e-9)
     for j, cell in enumerate(cells):
-        run = simulate(blade, cell.damper, inputs.excitation, initial=inputs.initial_state(True), design_checked=True)
+        run = simulate(blade, cell.damper, load, initial=inputs.initial_state(True), design_checked=True)
         # The batched kernel and simulate's integrate the same RK4 steps; a roller's sign friction sticks and
         # slips at the same steps unless a rounding difference crosses θ̇ = 0, so 1e-6 relative.
         assert runs[0][j]["band"] == pytest.approx(cd.band_std(run.q, dt, ctx.edge_band), rel=1e-6)
