@@ -569,18 +569,33 @@ def weight_direction(root_moment: np.ndarray, azimuth_deg: np.ndarray) -> np.nda
 TRANSFER_SEGMENT_S = 20.0
 
 
-def damper_transfer(q0: np.ndarray, q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def damper_transfer(
+    q0: np.ndarray, q: np.ndarray, dt: float, *, segments0: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """H(f) = S_{q0 q} / S_{q0 q0}: the reduced model's transfer from the undamped to the damped edgewise motion.
 
     Both respond to the same load f (q0 = G0 f, q = G1 f), so H = G1 / G0 for a linear damper, estimated by
-    Welch's cross- and auto-spectra (Hann segments of `TRANSFER_SEGMENT_S`, half overlap).
+    Welch's cross- and auto-spectra (Hann segments of `TRANSFER_SEGMENT_S`, half overlap, each segment's mean
+    removed: `scipy.signal.csd` / `scipy.signal.welch`, whose common scaling cancels in the ratio).
+    `segments0`: `welch_segments` of q0, when the caller shares them between cells.
     """
-    from scipy.signal import csd, welch  # noqa: PLC0415
-
     n = min(round(TRANSFER_SEGMENT_S / dt), q0.size // 4)
-    f, Pxx = welch(q0, fs=1 / dt, nperseg=n)
-    _, Pxy = csd(q0, q, fs=1 / dt, nperseg=n)
-    return f, Pxy / np.where(Pxx > 0, Pxx, np.inf)
+    F0 = welch_segments(q0, n) if segments0 is None else segments0
+    F = welch_segments(q, n)
+    Pxx = np.sum(np.abs(F0) ** 2, axis=0)
+    Pxy = np.sum(np.conj(F0) * F, axis=0)  # csd's conj(X) Y
+    return np.fft.rfftfreq(n, dt), Pxy / np.where(Pxx > 0, Pxx, np.inf)
+
+
+def welch_segments(x: np.ndarray, n: int) -> np.ndarray:
+    """The rfft of every Hann-windowed, mean-removed segment of `n` samples of `x`, half overlapping (Welch)."""
+    from scipy.signal import get_window  # noqa: PLC0415
+
+    step = n - n // 2  # scipy's default overlap, n // 2
+    k = (x.size - n) // step + 1
+    seg = np.lib.stride_tricks.as_strided(x, (k, n), (x.strides[0] * step, x.strides[0]), writeable=False)
+    seg = seg - seg.mean(axis=1, keepdims=True)
+    return np.fft.rfft(seg * get_window("hann", n), axis=1)
 
 
 def apply_transfer(
@@ -775,6 +790,7 @@ def _reduced_runs(ctx: _Context, records: list[dict], cells: list[Cell], freq_sc
             p0 = np.array([vals[n] for n in bare.param_names])
             q0 = run_rk4(bare, "", np.array([q_init, qd_init]), F, t0, dt, p0)[0][0]
             band0 = band_std(q0, dt, band)
+            segments0 = welch_segments(q0, min(round(TRANSFER_SEGMENT_S / dt), q0.size // 4))
             for tmd in sorted(wanted):
                 model, kern = models[tmd], kernels[tmd]
                 mine = [j for j, c in enumerate(cells) if c.x0 == x0 and c.is_tmd == tmd]
@@ -803,7 +819,7 @@ def _reduced_runs(ctx: _Context, records: list[dict], cells: list[Cell], freq_sc
                     for j, q, d in zip(idx, qs, ds_, strict=True):
                         finite = bool(np.all(np.isfinite(q)))
                         rows[j] = {
-                            "H": damper_transfer(q0, q, dt) if finite else None,
+                            "H": damper_transfer(q0, q, dt, segments0=segments0) if finite else None,
                             "band": band_std(q, dt, band) if finite else math.nan,
                             "band0": band0,
                             "theta_max": float(np.max(np.abs(d))) if finite else math.inf,

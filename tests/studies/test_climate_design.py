@@ -9,6 +9,7 @@ import pytest
 import scipy.linalg  # noqa: F401  (scipy's own OpenBLAS loaded, for the BLAS test)
 import xarray as xr
 from distributed import LocalCluster
+from scipy.signal import csd, welch
 
 from rollersim.blade.simulate import simulate
 from rollersim.cli import app as cli
@@ -185,3 +186,19 @@ def test_blas_runs_on_one_thread_within_the_design_and_is_restored():
     with cd.single_threaded_blas():
         assert [g() for g in getters] == [1] * len(getters)
     assert [g() for g in getters] == before
+
+
+def test_the_transfer_estimate_is_welchs():
+    # damper_transfer's own segments against scipy's Welch and cross spectra (the same estimate, segment for
+    # segment): equal to rounding.
+    rng = np.random.default_rng(2)
+    x = rng.standard_normal(6000).cumsum()
+    y = 0.7 * x + rng.standard_normal(6000)
+    f, Pxx = welch(x, fs=100, nperseg=1500)
+    _, Pxy = csd(x, y, fs=100, nperseg=1500)
+    f2, H = cd.damper_transfer(x, y, 0.01)
+    assert np.array_equal(f, f2)
+    assert np.allclose(H, Pxy / Pxx, rtol=1e-12, atol=0)
+    assert cd.fast_length(60001) == 60000
+    assert cd.fast_length(6001) == 6000
+    assert cd.fast_length(97) == 96
