@@ -1,7 +1,9 @@
 """``rollersim turbine``: a coupled run to NetCDF (``rollersim validate turbine`` is a section of `rollersim.cli.app`).
 
 `register(subparsers)` adds the subcommand with ``set_defaults(run=callable(args) -> int)``, the convention of
-`rollersim.cli.app`.
+`rollersim.cli.app`. ``--out DIR`` is a folder, as every command's, written as one set: ``DIR/turbine.nc``
+(`NETCDF`) and, with ``--openfast-out``, ``DIR/turbine.out`` (`OPENFAST`). The 0.1 form ``--out FILE.nc`` (or
+``FILE.out``: OpenFAST's text output) still writes that one file, with a deprecation line.
 """
 
 from __future__ import annotations
@@ -11,6 +13,8 @@ from pathlib import Path
 
 from rollersim.cli import options
 
+#: The files the ``--out`` folder holds: the run as NetCDF, and as OpenFAST's text output with ``--openfast-out``.
+NETCDF, OPENFAST = "turbine.nc", "turbine.out"
 #: Global NetCDF attribute that marks a file as written by `rollersim turbine` (and so replaceable by it).
 COMMAND_ATTR = "rollersim_command"
 #: Channels whose damage-equivalent load the summary prints and the file's attributes hold, with the Wöhler
@@ -19,7 +23,7 @@ DEL_CHANNELS = {"RootMxc1": 10.0, "RootMyc1": 10.0, "TwrBsMyt": 4.0}
 
 
 def _written_by_turbine(path: Path) -> bool:
-    """True when `path` is a file that `rollersim turbine` wrote.
+    """True when `path` is a file that `rollersim turbine` wrote (the deprecated single-file ``--out``).
 
     A NetCDF file whose global attribute says so, or an OpenFAST ``.out`` file whose description line does
     (`rollersim.turbine.result.OPENFAST_SIGNATURE`).
@@ -91,7 +95,9 @@ def _check_numbers(args: argparse.Namespace) -> None:
         check_range("--dt-out", args.dt_out, dt, hi_open=True, unit="s")
         if abs(round(args.dt_out / dt) * dt - args.dt_out) > 1e-9 * args.dt_out:
             raise InputError(f"--dt-out = {args.dt_out:g} s must be a whole multiple of --dt = {dt:g} s")
-    if args.damper:
+    if args.family == "tmd" or args.damping_ratio is not None:
+        _check_tmd(args)
+    elif args.damper:
         check_design(args)
     if args.tau1 is not None:
         if args.dbemt != "constant":
@@ -160,8 +166,37 @@ def _wind(args: argparse.Namespace, deck, structure, aero):
     )
 
 
+def _check_tmd(args: argparse.Namespace) -> None:
+    """The TMD's options (--family tmd), named as typed: the roller's friction has no meaning for it."""
+    from rollersim.cli.simulate import check_x0  # noqa: PLC0415
+    from rollersim.core.validation import InputError, check_range  # noqa: PLC0415
+
+    if not args.damper:
+        raise InputError(f"{'--family tmd' if args.family == 'tmd' else '--damping-ratio'} applies only with --damper")
+    if args.family != "tmd":
+        raise InputError("--damping-ratio is a linear TMD's: it applies only to --family tmd")
+    if args.friction != "sign":
+        raise InputError("--friction is the roller's friction law: a linear TMD (--family tmd) has a dashpot instead")
+    check_range("--mass-ratio", args.mass_ratio, 0, 1, lo_open=True)
+    if args.damping_ratio is not None:
+        check_range("--freq-ratio", args.freq_ratio, 0, lo_open=True, hi_open=True)
+        check_range("--damping-ratio", args.damping_ratio, 0, 1)
+    check_x0(args.x0, args.x0_origin)
+
+
+def _tmd(args: argparse.Namespace, blade):
+    """The linear TMD of --family tmd on `blade`: Den Hartog's, or --freq-ratio and --damping-ratio's."""
+    from rollersim.blade import params  # noqa: PLC0415
+
+    if args.damping_ratio is None:
+        return params.LinearTMD.from_den_hartog(blade, args.mass_ratio)
+    return params.LinearTMD.from_tuning(blade, args.mass_ratio, args.freq_ratio, args.damping_ratio)
+
+
 def _damper(args: argparse.Namespace):
-    """The rollers of --damper and the blade they are tuned to (None, None without --damper).
+    """The dampers of --damper (rollers, or TMDs with --family tmd) and the blade they are tuned to.
+
+    (None, None without --damper.)
 
     --freq-ratio is taken against the coupled edgewise frequency in the rotating frame at the run's mean wind
     speed (`rollersim.turbine.reduced.consistent_blade`: the mode the roller sees); with --deck, whose
@@ -174,29 +209,33 @@ def _damper(args: argparse.Namespace):
     if args.deck is None:
         from rollersim.turbine.reduced import check_design, consistent_blade  # noqa: PLC0415
 
+        tmd = args.family == "tmd"
         if args.wind in (None, "steady", "turbulent"):
             V0 = V0_DEFAULT if args.V0 is None else args.V0
         else:
             from rollersim.wind.turbsim import read_bts  # noqa: PLC0415
 
             V0 = read_bts(args.wind).u_hub
-        # Refused before the linearisation when no coupled mode could make it buildable.
-        check_design(V0, args.mass_ratio, args.freq_ratio, args.mu, x0=args.x0, x0_origin=args.x0_origin)
+        # Refused before the linearisation when no coupled mode could make it buildable (a TMD has no track).
+        if not tmd:
+            check_design(V0, args.mass_ratio, args.freq_ratio, args.mu, x0=args.x0, x0_origin=args.x0_origin)
         blade = consistent_blade(V0, x0=args.x0, x0_origin=args.x0_origin)
     else:
         blade = params.preset("nrel5mw", x0=args.x0, x0_origin=args.x0_origin)
+    if args.family == "tmd":
+        return _tmd(args, blade), blade
     damper = params.RollerDamper.from_tuning(blade, args.mass_ratio, args.freq_ratio, args.mu)
     plausibility.check_design(blade, damper)  # as `simulate` does: refused, or one warning line per field
     return damper, blade
 
 
 def _turbine(args: argparse.Namespace) -> int:
-    from rollersim.core.outputs import output_file  # noqa: PLC0415
     from rollersim.core.progress import Progress  # noqa: PLC0415
     from rollersim.turbine import fatigue, run  # noqa: PLC0415
 
     if args.wind is None and (args.deck is None or args.V0 is not None):
         args.wind = "steady"  # without a deck's InflowWind, or when --V0 asks for a steady wind
+    old_file = _old_out_file(args)
     _check_numbers(args)
     deck = structure = aero = None
     if args.deck is not None:
@@ -206,10 +245,7 @@ def _turbine(args: argparse.Namespace) -> int:
     damper, tuned_to = _damper(args)  # a design the blade cannot hold is refused before the wind is made
     wind = _wind(args, deck, structure, aero)
     n_samples = args.tmax / (args.dt_out or args.dt) + 1
-    with (
-        output_file(args.out, expected_bytes=int(8 * 120 * n_samples), replaceable=_written_by_turbine) as staged,
-        Progress("turbine") as report,
-    ):
+    with _target(args, old_file, int(8 * 120 * n_samples)) as staged, Progress("turbine") as report:
         result = run.turbine(
             wind,
             args.tmax,
@@ -227,7 +263,10 @@ def _turbine(args: argparse.Namespace) -> int:
         )
         ds = result.to_xarray()
         ds.attrs[COMMAND_ATTR] = "turbine"
-        if damper is not None:
+        if damper is not None and args.family == "tmd":
+            ds.attrs |= {f"tmd_{k}": v for k, v in damper.notes.items() if isinstance(v, (int, float, str))}
+            ds.attrs["freq_ratio_reference"] = tuned_to.tuning_reference
+        elif damper is not None:
             ds.attrs |= {"freq_ratio": args.freq_ratio, "freq_ratio_reference": tuned_to.tuning_reference}
         duration = float(result.t[-1] - result.t[0])
         # A record of one sample (--dt-out beyond --t) has no cycles to count.
@@ -236,16 +275,18 @@ def _turbine(args: argparse.Namespace) -> int:
             ds.attrs[f"DEL_{name}"] = value
             definition = fatigue.describe(DEL_CHANNELS[name], duration)
             ds.attrs[f"DEL_{name}_definition"] = f"{result.units[name]}; {definition}"
-        if str(args.out).lower().endswith(".out"):  # OpenFAST's text output, for NREL's post-processors
-            Path(staged).write_text(result.openfast_text(), encoding="ascii", errors="replace", newline="\n")
-        else:
-            ds.to_netcdf(staged, engine="scipy")
+        written = _write(staged, args, result, ds)
     a = result.attrs
     print(
         f"{a['model']}: {a['wind']}, region {a['region']}, trim {a['trim_rotor_speed_rpm']:.3f} rpm, "
         f"pitch {a['trim_pitch_deg']:.3f} deg  [{a['backend']}]"
     )
-    if damper is not None:
+    if damper is not None and args.family == "tmd":
+        print(
+            f"  TMDs ({damper.notes['tuning']}): m = {damper.m:.4g} kg, k = {damper.k:.6g} N/m, c = {damper.c:.5g} "
+            f"N s/m, omega_t = {damper.notes['freq_ratio']:.4g} x {tuned_to.tuning_reference}"
+        )
+    elif damper is not None:
         print(
             f"  rollers: m = {damper.m:.4g} kg, Re = {damper.Re:.4f} m, omega_d = {args.freq_ratio:g} x "
             f"{tuned_to.tuning_reference} (freq_ratio refers to it)"
@@ -260,8 +301,43 @@ def _turbine(args: argparse.Namespace) -> int:
         print(f"  damage-equivalent loads: {fatigue.FORMULA}, {fatigue.equivalent_cycles(duration)}")
     for name, value in dels.items():
         print(f"  {name:>10} [{result.units[name]}]: DEL {value:.5g} (m = {DEL_CHANNELS[name]:g})")
-    print(f"wrote {args.out} ({len(result.t)} samples, t = {result.t[0]:g} … {result.t[-1]:g} s)")
+    print(f"wrote {', '.join(map(str, written))} ({len(result.t)} samples, t = {result.t[0]:g} … {result.t[-1]:g} s)")
     return 0
+
+
+def _old_out_file(args: argparse.Namespace) -> bool:
+    """True (one deprecation line) when ``--out`` is the 0.1 single file; refused with ``--openfast-out``."""
+    from rollersim.core.validation import InputError  # noqa: PLC0415
+
+    if args.openfast_out and options.names_a_file(args.out):
+        raise InputError(f"--openfast-out writes {OPENFAST} into a folder: give --out a folder, not {args.out}")
+    return options.old_out_file(args.out, NETCDF)
+
+
+def _target(args: argparse.Namespace, old_file: bool, expected_bytes: int):
+    """The run's output transaction, entered before the run: the folder ``--out``, or the deprecated single file."""
+    from rollersim.core.outputs import OutputSet, output_file  # noqa: PLC0415
+
+    if old_file:
+        return output_file(args.out, expected_bytes=expected_bytes, replaceable=_written_by_turbine)
+    return OutputSet(args.out, command="turbine", expected_bytes=expected_bytes)
+
+
+def _write(staged, args: argparse.Namespace, result, ds) -> list[Path]:
+    """Write the run into `staged` (the `OutputSet`, or the staged single file); the paths it will have."""
+    from rollersim.core.outputs import OutputSet  # noqa: PLC0415
+
+    if isinstance(staged, OutputSet):
+        files = [(staged.path(NETCDF), False)] + ([(staged.path(OPENFAST), True)] if args.openfast_out else [])
+        written = [Path(args.out) / p.name for p, _ in files]
+    else:
+        files, written = [(Path(staged), str(args.out).lower().endswith(".out"))], [Path(args.out)]
+    for path, is_openfast in files:
+        if is_openfast:  # OpenFAST's text output, for NREL's readers and post-processors
+            path.write_text(result.openfast_text(), encoding="ascii", errors="replace", newline="\n")
+        else:
+            ds.to_netcdf(path, engine="scipy")
+    return written
 
 
 def _deck(args: argparse.Namespace):
@@ -317,8 +393,9 @@ def register(subparsers) -> None:
     """Add ``turbine`` to the `rollersim` command's subparsers."""
     s = subparsers.add_parser("turbine", help="coupled turbine run (structure, BEM, control) to a NetCDF time series")
     options.add(s, "wind", "V0", "turbulence", "turb_class", "ti", "seed", "shear", "tmax", "t_settle", "dt", "dt_out")
-    options.add(s, "deck", "damper", "mass_ratio", "freq_ratio", "mu", "x0", "x0_origin", "friction", "backend")
+    options.add(s, "deck", "damper", "damper_family", "mass_ratio", "freq_ratio", "mu", "x0", "x0_origin", "friction")
+    options.add(s, "damping_ratio", "backend")
     aero = s.add_argument_group("aerodynamics (defaults: the NREL 5 MW AeroDyn 15 deck)")
     options.add(aero, "induction", "dbemt", "tau1", "dynamic_stall", "tower_influence")
-    options.add(s, "out_run", out_run="run.nc")
+    options.add(s, "openfast_out", "out", out="rollersim-turbine", out_holds=f"{NETCDF} (and {OPENFAST})")
     s.set_defaults(run=_turbine)

@@ -75,9 +75,7 @@ def _run(capsys, argv) -> tuple[int, str]:
 
 def _out(argv, tmp_path) -> list:
     """The --out option of a command that writes, into `tmp_path`."""
-    if argv[0] in ("simulate", "sweep"):
-        return ["--out", tmp_path / "o"]
-    return ["--out", tmp_path / "o.nc"] if argv[0] in ("loads", "turbine") else []
+    return ["--out", tmp_path / "o"] if argv[0] in ("simulate", "sweep", "loads", "turbine") else []
 
 
 def _refused(capsys, tmp_path, argv, *expected) -> str:
@@ -350,7 +348,9 @@ def test_no_start_says_why(monkeypatch):
     problem = Problem("paper", synthetic_load(10.0, 0.01, omega0=blade.omega0, Omega=blade.Omega))
 
     class Diverging:  # a kernel whose every run diverged
-        def run(self, f0, t0, dt, P):
+        source = type("Source", (), {"nx": 4})()  # the blade-roller state
+
+        def run(self, f0, t0, dt, P, x0=None):
             n = P.shape[1]
             return type("Run", (), {"sigma_q": np.full(n, np.nan), "diverged": np.ones(n, dtype=bool)})()
 
