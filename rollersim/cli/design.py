@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
             f"omega_d/omega_ref = {d['freq_ratio_rated']:.4g} at rated speed"
         )
         print(f"  arc needed +-{d['arc_needed_rad']:.3g} rad, fits +-{d['arc_fits_rad']:.3g} rad; " + verdict)
-    for tag, ev in (("reduced model", red), ("turbine16", ver)):
+    for tag, ev in (("reduced model", red), (summary["coupled_model"], ver)):
         if ev is None:
             continue
         print(
@@ -153,7 +153,7 @@ def register(subparsers) -> None:
         description="Generate a power-production fatigue set (IEC 61400-1 DLC 1.2 style), optimise the damper for "
         "the lifetime root-moment damage or the expected edge-band reduction on the consistent reduced model, "
         "check that it fits in the blade, design the other kind (roller or linear TMD) of the same mass and "
-        "position beside it, verify a roller in turbine16 at every wind bin.",
+        "position beside it, verify the damper in the coupled turbine (turbine16, turbine16_tmd) at every wind bin.",
     )
     options.add(d, "deck", "iec_class", "design_class", "weibull", "bin_table", "family", "x0_design")
     options.add(d, "mass_ratio_design", "mass_budget", "design_objective", "arc", "bin_width", "seeds", "tmax_design")

@@ -406,7 +406,10 @@ OPTIONS: dict[str, Option] = {
     ),
     "refine": Option("--refine", "Nelder-Mead evaluations after the grid", type=int, default_text="12, --quick 6"),
     "verify_seeds": Option(
-        "--verify-seeds", "seeds per bin verified in turbine16", type=int, default_text="1, --quick 0"
+        "--verify-seeds",
+        "seeds per bin verified in the coupled turbine (turbine16, turbine16_tmd)",
+        type=int,
+        default_text="1, --quick 0",
     ),
     "linearize": Option(
         "--linearize",

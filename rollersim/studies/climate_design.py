@@ -33,9 +33,9 @@ The phases (each timed, `DesignResult.phases`):
    edge-band reduction of q (probability-weighted over the bins); the best admissible cell of the grid (a TMD's
    grid holds Den Hartog's tuning too, `LinearTMD.from_den_hartog`) is refined by Nelder–Mead. Both designs are
    then evaluated on the blade with its edgewise frequency moved by ±10 % (`ROBUSTNESS`).
-3. **verification**: a chosen roller in turbine16 at every bin (the first `verify_seeds` seeds), against
-   turbine13 on the same wind: RootMxc1's DEL and the edge-band std of IPDefl1. A TMD is verified on the reduced
-   model only: no coupled turbine model with a TMD exists.
+3. **verification**: the chosen damper in the coupled turbine at every bin (the first `verify_seeds` seeds):
+   a roller in turbine16, a TMD in turbine16_tmd (`_coupled_model`), against turbine13 on the same wind:
+   RootMxc1's DEL and the edge-band std of IPDefl1. The other kind beside it is evaluated on the reduced model.
 4. **linearisation**: the edgewise modes' aeroelastic damping with and without a chosen roller at three bin
    centres (`LINEARIZED_SPEEDS`; `rollersim.turbine.aeroelastic.linearize`, the shipped NREL 5 MW only), cached.
 
@@ -148,7 +148,7 @@ class DesignSpec:
     refine : int
         Nelder-Mead evaluations after the grid (0: the grid's best cell).
     verify_seeds : int
-        Seeds per bin of the turbine16 verification.
+        Seeds per bin of the verification in the coupled turbine (turbine16, or turbine16_tmd for a TMD).
     linearize : bool
         The aeroelastic damping with and without the damper per bin (shipped NREL 5 MW only).
     linearization : dict
@@ -983,8 +983,17 @@ def _score(ctx: _Context, ev: Evaluation) -> float:
 
 
 # ---------------------------------------------------------------------------------------------- verification
+def _coupled_model(cell: Cell) -> str:
+    """The coupled turbine model of a design's verification: turbine16 (rollers) or turbine16_tmd (TMDs)."""
+    return "turbine16_tmd" if cell.is_tmd else "turbine16"
+
+
 def _verify_one(item) -> dict:
-    """turbine16 with the roller on one record's wind: RootMxc1 cycle sum, edge-band std of IPDefl1, θ1 (cached)."""
+    """The coupled turbine with the damper on one record's wind (cached): RootMxc1, IPDefl1's band, θ1 or z1.
+
+    turbine16 with a roller, turbine16_tmd with a TMD: RootMxc1's cycle sum, the edge-band std of IPDefl1 and
+    blade 1's largest θ1 (rad) or z1 (m).
+    """
     from rollersim.blade.analysis import roller_rotations  # noqa: PLC0415
     from rollersim.core.artefacts import cache_dir  # noqa: PLC0415
     from rollersim.core.outputs import atomic_write_text  # noqa: PLC0415
@@ -1002,23 +1011,24 @@ def _verify_one(item) -> dict:
             pass  # recomputed below and rewritten
     deck = {} if spec.deck is None else {"turbine": deck_of(spec.deck).structure, "aero": deck_of(spec.deck).aero}
     r = turbine(spec.field(), spec.t, dt=spec.dt, t_settle=spec.t_settle, damper=damper, x0=x0, **deck)
-    th = np.asarray(r["theta1"], float)[:n]
+    tmd = isinstance(damper, params.LinearTMD)
+    th = np.asarray(r["z1" if tmd else "theta1"], float)[:n]
     got = {
         "key": key,
         "S": cycle_sum(np.asarray(r["RootMxc1"], float)[:n], WOEHLER_BLADE),
         "T": float(r.t[n - 1] - r.t[0]),
         "band": band_std(np.asarray(r["IPDefl1"], float)[:n], spec.dt, band),
         "theta_max": float(np.max(np.abs(th))),
-        "rotations": float(roller_rotations(th)),
+        "rotations": 0.0 if tmd else float(roller_rotations(th)),
     }
     atomic_write_text(path, json.dumps(got))
     return got
 
 
 def _verify(ctx: _Context, specs: list, records: list[dict], cell: Cell, *, scheduler, workers, progress) -> Evaluation:
-    """The chosen roller in turbine16 at every bin, on the first `verify_seeds` seeds, against turbine13."""
+    """The chosen damper in the coupled turbine (`_verify_one`) per bin (`verify_seeds` seeds) against turbine13."""
     s = ctx.spec
-    damper = cell.build.damper(cell.mu)
+    damper = cell.damper
     band = ctx.edge_band
     chosen = [i for i, sp in enumerate(specs) if sp.seed <= s.verify_seeds]
     items = []
@@ -1064,7 +1074,7 @@ def _linearization_key(V: float, damper, x0: float, friction_rate: float | None,
     h = hashlib.sha256()
     ident = {"V": V, "damper": None if damper is None else asdict(damper), "x0": x0, "rate": friction_rate, "v": 3}
     ident["points"] = dict(sorted((points or {}).items()))
-    ident |= {m: load_model(m).manifest["manifest_sha256"] for m in ("turbine13", "turbine16")}
+    ident |= {m: load_model(m).manifest["manifest_sha256"] for m in ("turbine13", "turbine16", "turbine16_tmd")}
     h.update(json.dumps(ident, sort_keys=True, default=str).encode())
     pkg = Path(__file__).resolve().parents[1]
     for f in sorted((pkg / "turbine").glob("*.py")) + sorted((pkg / "data").glob("*.csv")):
@@ -1104,7 +1114,7 @@ def _linearized(ctx: _Context, cell: Cell, ev: Evaluation) -> list[dict]:
     The roller's Coulomb friction enters as its describing function at the roller's velocity amplitude in that
     bin on the reduced model (`ev.theta_dot_amp`); without it the linearised roller would slide freely.
     """
-    damper = cell.build.damper(cell.mu)
+    damper = cell.damper
     speeds = sorted({float(ctx.centres[np.argmin(np.abs(ctx.centres - v))]) for v in LINEARIZED_SPEEDS})
     items = []
     for V in speeds:
@@ -1390,8 +1400,13 @@ class DesignResult:
             "robustness": "the blade's rotating-frame edgewise frequency scaled by "
             + ", ".join(f"{s:g}" for s in ROBUSTNESS)
             + " (k0 of the reduced model; damping ratio kept), the designs unchanged",
-            "verification": "the TMD on the reduced model only (no coupled turbine model with a TMD); the roller "
-            + ("in turbine16" if self.verified is not None else "on the reduced model only"),
+            "verification": f"the {self.optimum.family} "
+            + (
+                f"in {_coupled_model(self.best)} ({self.spec.verify_seeds} seed(s) per bin)"
+                if self.verified is not None
+                else "on the reduced model only"
+            )
+            + f"; the {self.beside.family} beside it on the reduced model only",
             "roller": {k: v for k, v in sides["roller"].items() if k != "detuning"},
             "tmd": {k: v for k, v in sides["tmd"].items() if k != "detuning"},
             "per_bin": rows,
@@ -1428,6 +1443,7 @@ class DesignResult:
             "tuning_reference": self.tuning_reference,
             "design": self._block(self.optimum, self.verified),
             "reduced_model_objectives": self.reduced.as_dict(ctx.centres, ctx.probability, self.best.is_tmd),
+            "coupled_model": _coupled_model(self.best),
             "turbine16_objectives": None
             if self.verified is None
             else self.verified.as_dict(ctx.centres, ctx.probability),
@@ -1520,10 +1536,8 @@ def _design(spec: DesignSpec, *, scheduler, workers, progress, ctx) -> DesignRes
 
     t0 = time.perf_counter()
     verified = None
-    if best.is_tmd:
-        notes.append("the TMD is verified on the reduced model only: no coupled turbine model with a TMD exists")
-    elif spec.verify_seeds > 0:
-        b = bar("design verification (turbine16)")
+    if spec.verify_seeds > 0:
+        b = bar(f"design verification ({_coupled_model(best)})")
         try:
             verified = _verify(ctx, specs, records, best, scheduler=scheduler, workers=workers, progress=b)
         finally:
@@ -1533,9 +1547,7 @@ def _design(spec: DesignSpec, *, scheduler, workers, progress, ctx) -> DesignRes
 
     t0 = time.perf_counter()
     linearized = []
-    if spec.linearize and best.is_tmd:
-        notes.append("the aeroelastic linearisation takes rollers only: not run for the TMD")
-    elif spec.linearize and spec.deck is None:
+    if spec.linearize and spec.deck is None:
         linearized = _linearized(ctx, best, best_ev)
     elif spec.linearize:
         notes.append("the aeroelastic linearisation takes the shipped NREL 5 MW only: not run for a user's deck")
@@ -1619,7 +1631,8 @@ def _figures(result: DesignResult, outputs) -> list[str]:
     names = []
 
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
-    for ev, tag, style in ((red, "reduced model", "o-"), (ver, "turbine16", "s--")):
+    model = _coupled_model(result.best)
+    for ev, tag, style in ((red, "reduced model", "o-"), (ver, model, "s--")):
         if ev is None:
             continue
         ax[0].plot(V, 100 * (ev.del_with / ev.del_without - 1), style, label=tag)
@@ -1637,7 +1650,7 @@ def _figures(result: DesignResult, outputs) -> list[str]:
     fig, ax = plt.subplots(figsize=(5, 3.6))
     bars = [("reduced, without", red.damage_without), ("reduced, with", red.damage_with)]
     if ver is not None:
-        bars += [("turbine16, without", ver.damage_without), ("turbine16, with", ver.damage_with)]
+        bars += [(f"{model}, without", ver.damage_without), (f"{model}, with", ver.damage_with)]
     ref = red.damage_without
     ax.bar([b[0] for b in bars], [b[1] / ref for b in bars])
     ax.set(ylabel="lifetime Miner sum / reduced without", title="lifetime RootMxc1 damage (20 years)")
@@ -1733,10 +1746,9 @@ def report_markdown(result: DesignResult, summary: dict, figures: list[str]) -> 
         "",
         f"Optimised on: {summary['reduced_model']}; "
         + (
-            f"verified in turbine16 on {summary['verify_seeds']} seed(s) per bin."
+            f"verified in {summary['coupled_model']} on {summary['verify_seeds']} seed(s) per bin."
             if ver is not None
-            else "verified on the reduced model only"
-            + (" (no coupled turbine model with a TMD exists)." if tmd else " (no turbine16 seeds asked for).")
+            else "verified on the reduced model only" + f" (no {summary['coupled_model']} seeds asked for)."
         ),
         "",
         f"Tuning: {summary['tuning_reference']}.",
@@ -1750,7 +1762,7 @@ def report_markdown(result: DesignResult, summary: dict, figures: list[str]) -> 
         "",
         "## Lifetime",
         "",
-        "| | reduced model | turbine16 |",
+        f"| | reduced model | {summary['coupled_model']} |",
         "|---|---|---|",
     ]
     for key, label in (
@@ -1766,8 +1778,9 @@ def report_markdown(result: DesignResult, summary: dict, figures: list[str]) -> 
         "",
         "## Per wind bin",
         "",
-        "| V (m/s) | p | DEL without (kN m) | DEL with, reduced | DEL with, turbine16 | edge-band cut, reduced | "
-        f"edge-band cut, turbine16 | {'max abs z (m)' if tmd else 'max abs θ (rad)'} | rotations |",
+        f"| V (m/s) | p | DEL without (kN m) | DEL with, reduced | DEL with, {summary['coupled_model']} | "
+        f"edge-band cut, reduced | edge-band cut, {summary['coupled_model']} | "
+        f"{'max abs z (m)' if tmd else 'max abs θ (rad)'} | rotations |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for i, row in enumerate(red["per_bin"]):

@@ -1,6 +1,7 @@
 """`rollersim design` (rollersim.studies.climate_design): `--quick` end to end, its reduced model, roller vs TMD."""
 
 import ctypes
+import hashlib
 import json
 import math
 
@@ -11,10 +12,14 @@ import xarray as xr
 from distributed import LocalCluster
 from scipy.signal import csd, welch
 
+import rollersim
+from rollersim.blade.params import LinearTMD
 from rollersim.blade.simulate import simulate
 from rollersim.cli import app as cli
+from rollersim.core.artefacts import cache_dir
 from rollersim.loads.record import LoadRecord
 from rollersim.studies import climate_design as cd
+from rollersim.turbine import run
 from rollersim.turbine.loads import LoadSpec, cached_loads
 from rollersim.turbine.reduced import reduced_inputs
 
@@ -90,7 +95,9 @@ def test_design_quick_tmd_end_to_end_beside_its_roller(capsys, tmp_path):
     assert t["k_N_per_m"] / t["m_kg"] - t["omega_t_rated_rad_s"] ** 2 == pytest.approx((12.1 * math.pi / 30) ** 2)
     assert t["c_N_s_per_m"] == pytest.approx(2 * t["damping_ratio_rated"] * t["m_kg"] * t["omega_t_rated_rad_s"])
     assert t["den_hartog"]["freq_ratio"] < 1  # Den Hartog: ωt/ωp = 1/(1 + μ)
-    assert "TMD is verified on the reduced model only" in " ".join(d["notes"])
+    # --quick verifies nothing in the coupled turbine; its model would be turbine16_tmd.
+    assert d["coupled_model"] == "turbine16_tmd"
+    assert d["turbine16_objectives"] is None
     comp = d["roller_vs_tmd"]
     # Same mass and position; the roller beside it is the default family's, its own design.
     assert comp["roller"]["design"]["family"] == cd.DEFAULT_ROLLER
@@ -155,6 +162,30 @@ def test_the_robustness_check_moves_the_blade_frequency_by_ten_percent(quick):
     # Another blade: its undamped edge band and the TMD's effect both change.
     assert len({round(v["band0"], 12) for v in bands.values()}) == 3
     assert len({round(v["band"] / v["band0"], 9) for v in bands.values()}) == 3
+
+
+def test_a_chosen_tmd_is_verified_in_turbine16_tmd(monkeypatch):
+    # The verification's run of one record's wind with a TMD: turbine16_tmd (in CasADi's VM here, as
+    # tests/turbine/test_run.py runs it, so that CI compiles no loop of its own for it), its z1 as the stroke.
+    calls = []
+    real = run.turbine
+
+    def in_the_vm(*args, **kw):
+        calls.append(kw["damper"])
+        return real(*args, backend="vm", **kw)
+
+    monkeypatch.setattr(run, "turbine", in_the_vm)
+    tmd = LinearTMD.from_den_hartog(rollersim.nrel5mw(x0=45.0), 0.02)
+    key = hashlib.sha256(b"tests/studies/test_climate_design.py: a TMD's verification").hexdigest()
+    path = cache_dir() / "design" / f"verify-{key}.json"
+    path.unlink(missing_ok=True)  # computed, not read back
+    got = cd._verify_one((LoadSpec(t=0.5, t_settle=0.0), tmd, 45.0, (0.8, 1.4), key, 51))
+    path.unlink()
+    assert calls == [tmd]
+    assert got["rotations"] == 0.0
+    assert 0 < got["theta_max"] < 0.5  # the mass's stroke (m) in half a second from the steady state
+    assert got["S"] > 0
+    assert got["T"] == pytest.approx(0.5)
 
 
 def test_the_loads_on_a_dask_cluster_are_the_local_ones():
