@@ -50,7 +50,6 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
-import ctypes
 import functools
 import hashlib
 import json
@@ -405,35 +404,17 @@ def _reduce(ctx: _Context, rec: dict) -> None:
 
 @contextlib.contextmanager
 def single_threaded_blas():
-    """OpenBLAS on one thread within the block (numpy's and scipy's), restored after it.
+    """BLAS on one thread within the block (numpy's and scipy's, through `threadpoolctl`), restored after it.
 
     The design's own threads (or processes) do the parallel work; a multi-threaded BLAS inside each of them
     oversubscribes the cores: the modal analyses (LAPACK eigh) of every turbine run's set-up took 0.07 s on two
     BLAS threads and 0.015 s on one, each, on an idle 2-core machine, and up to 1.5 s with two design threads on a
-    loaded one (measured). Linux only (the libraries are found in /proc/self/maps); a no-op elsewhere.
+    loaded one (measured).
     """
-    restore = []
-    try:
-        with open("/proc/self/maps", encoding="utf-8", errors="replace") as f:
-            paths = sorted({ln.split()[-1] for ln in f if "openblas" in ln.lower() and ln.split()[-1].startswith("/")})
-    except OSError:
-        paths = []
-    for path in paths:
-        try:
-            lib = ctypes.CDLL(path)
-        except OSError:
-            continue
-        for name in ("scipy_openblas_{}_num_threads64_", "scipy_openblas_{}_num_threads", "openblas_{}_num_threads"):
-            setter, getter = getattr(lib, name.format("set"), None), getattr(lib, name.format("get"), None)
-            if setter is not None and getter is not None:
-                restore.append((setter, int(getter())))
-                setter(1)
-                break
-    try:
+    from threadpoolctl import threadpool_limits  # noqa: PLC0415
+
+    with threadpool_limits(limits=1, user_api="blas"):
         yield
-    finally:
-        for setter, n in restore:
-            setter(n)
 
 
 def _modes_and_loads(ctx: _Context, *, scheduler: str | None, workers: int | None, progress=None) -> list[dict]:
