@@ -1601,6 +1601,14 @@ def _stores(result: DesignResult, outputs) -> None:
     lds.to_netcdf(outputs.path("landscape.nc"), engine="scipy")
 
 
+def _save(plt, fig, outputs, name: str) -> str:
+    """Write `fig` as the report's figure `name` into `outputs` and close it; the name."""
+    fig.tight_layout()
+    fig.savefig(outputs.path(name), dpi=110)
+    plt.close(fig)
+    return name
+
+
 def _figures(result: DesignResult, outputs) -> list[str]:
     import matplotlib  # noqa: PLC0415
 
@@ -1623,10 +1631,7 @@ def _figures(result: DesignResult, outputs) -> list[str]:
     for a in ax:
         a.grid(True)
         a.legend()
-    fig.tight_layout()
-    fig.savefig(outputs.path("per_bin.png"), dpi=110)
-    plt.close(fig)
-    names.append("per_bin.png")
+    names.append(_save(plt, fig, outputs, "per_bin.png"))
 
     fig, ax = plt.subplots(figsize=(5, 3.6))
     bars = [("reduced, without", red.damage_without), ("reduced, with", red.damage_with)]
@@ -1636,10 +1641,7 @@ def _figures(result: DesignResult, outputs) -> list[str]:
     ax.bar([b[0] for b in bars], [b[1] / ref for b in bars])
     ax.set(ylabel="lifetime Miner sum / reduced without", title="lifetime RootMxc1 damage (20 years)")
     ax.tick_params(axis="x", rotation=20)
-    fig.tight_layout()
-    fig.savefig(outputs.path("lifetime_damage.png"), dpi=110)
-    plt.close(fig)
-    names.append("lifetime_damage.png")
+    names.append(_save(plt, fig, outputs, "lifetime_damage.png"))
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
     for ax, opt in zip(axes, (result.optimum, result.beside), strict=True):
@@ -1663,10 +1665,7 @@ def _figures(result: DesignResult, outputs) -> list[str]:
         ax.set(xlabel="omega/omega_ref at rated speed", ylabel="damping ratio" if best.is_tmd else "mu",
                title=f"{opt.family}, x0 = {best.x0:g} m, m = {best.m:.4g} kg")  # fmt: skip
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(outputs.path("landscape.png"), dpi=110)
-    plt.close(fig)
-    names.append("landscape.png")
+    names.append(_save(plt, fig, outputs, "landscape.png"))
 
     comp = result.comparison()["per_bin"]
     fig, ax = plt.subplots(2, 2, figsize=(10, 7))
@@ -1687,10 +1686,7 @@ def _figures(result: DesignResult, outputs) -> list[str]:
     for a in ax.flat:
         a.grid(True)
         a.legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(outputs.path("roller_vs_tmd.png"), dpi=110)
-    plt.close(fig)
-    names.append("roller_vs_tmd.png")
+    names.append(_save(plt, fig, outputs, "roller_vs_tmd.png"))
 
     if result.linearized:
         fig, ax = plt.subplots(figsize=(6, 3.8))
@@ -1704,10 +1700,7 @@ def _figures(result: DesignResult, outputs) -> list[str]:
         ax.set(xlabel="wind speed (m/s)", ylabel="damping ratio (%)", title="aeroelastic edgewise damping")
         ax.grid(True)
         ax.legend(fontsize=6)
-        fig.tight_layout()
-        fig.savefig(outputs.path("aeroelastic_damping.png"), dpi=110)
-        plt.close(fig)
-        names.append("aeroelastic_damping.png")
+        names.append(_save(plt, fig, outputs, "aeroelastic_damping.png"))
     return names
 
 
