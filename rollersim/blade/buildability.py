@@ -85,6 +85,17 @@ class Build:
         return {**asdict(self), "problems": list(self.problems), "buildable": self.buildable}
 
 
+def tmd_travel(m: float, stroke: float, density: float = STEEL_DENSITY) -> float:
+    """The chordwise length (m) a linear TMD needs: its stroke both ways plus its mass, a solid cube of `density`.
+
+    A TMD moves edgewise, along the chord of the section at x0 (the pitched blade frame's edgewise axis, as
+    ServoDyn mounts a blade StC), so 2 stroke + (m / density)^(1/3) must fit in the chord there.
+    """
+    check_range("damper.m", m, 0, lo_open=True, unit="kg")
+    check_range("stroke", stroke, 0, unit="m")
+    return 2 * stroke + (m / density) ** (1 / 3)
+
+
 def roller_radius(
     family: str, m: float, thickness: float, density: float = STEEL_DENSITY
 ) -> tuple[float, float | None]:

@@ -62,7 +62,7 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from rollersim.blade import params
-from rollersim.blade.buildability import FAMILIES, Build, arc_needed, realise
+from rollersim.blade.buildability import FAMILIES, Build, arc_needed, realise, tmd_travel
 from rollersim.blade.plausibility import design_findings
 from rollersim.core.validation import InputError, check_int, check_range
 from rollersim.turbine.fatigue import WOEHLER_BLADE
@@ -942,6 +942,14 @@ def _admissible(ctx: _Context, cell: Cell, ev: Evaluation) -> list[str]:
     if cell.is_tmd:
         if not np.all(np.isfinite(ev.theta_max)):
             why.append("its reduced-model run diverged")
+            return why
+        stroke, chord = float(np.max(ev.theta_max)), ctx.planform.chord_at(cell.x0)
+        need = tmd_travel(cell.tmd.m, stroke)
+        if need > chord:
+            why.append(
+                f"its stroke ±{stroke:.3g} m and its {need - 2 * stroke:.3g}-m steel mass need {need:.3g} m of "
+                f"chord, more than the {chord:.3g} m at x0"
+            )
         return why
     turning = [f"{V:g} m/s" for V, r in zip(ctx.centres, ev.rotations, strict=True) if r > 0]
     if turning:

@@ -4,7 +4,9 @@ import math
 
 import pytest
 
+from rollersim.blade import buildability as bb
 from rollersim.blade.buildability import realise
+from rollersim.core.validation import InputError
 
 
 def test_a_steel_ball_in_a_three_metre_section_against_the_hand_worked_numbers():
@@ -43,3 +45,10 @@ def test_a_cylinder_fills_nine_tenths_of_the_thickness():
     assert c.length == pytest.approx(0.45)
     assert c.r == pytest.approx(0.051993, rel=1e-5)
     assert c.me == pytest.approx(46.058, rel=1e-4)
+
+
+def test_a_tmd_needs_its_stroke_both_ways_and_its_mass_along_the_chord():
+    # 7.85 kg of steel (7850 kg/m³) is a 0.1-m cube; ±0.5 m of stroke: 1.1 m of chord, by hand.
+    assert bb.tmd_travel(7.85, 0.5) == pytest.approx(1.1, rel=1e-12)
+    with pytest.raises(InputError, match="stroke"):
+        bb.tmd_travel(7.85, -0.1)

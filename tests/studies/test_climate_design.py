@@ -233,3 +233,19 @@ def test_the_transfer_estimate_is_welchs():
     assert cd.fast_length(60001) == 60000
     assert cd.fast_length(6001) == 6000
     assert cd.fast_length(97) == 96
+
+
+def test_a_tmd_whose_stroke_does_not_fit_the_chord_is_not_admissible():
+    from types import SimpleNamespace  # noqa: PLC0415
+
+    from rollersim.blade.params import LinearTMD  # noqa: PLC0415
+
+    ctx = SimpleNamespace(planform=SimpleNamespace(chord_at=lambda x0: 2.0))  # a 2-m chord at x0
+    tmd = LinearTMD(m=7.85, k=1e4, c=10.0)  # a 0.1-m steel cube
+    cell = SimpleNamespace(is_tmd=True, findings=(), x0=45.0, tmd=tmd)
+    fits = SimpleNamespace(theta_max=np.array([0.5, 0.9]))  # 2 x 0.9 + 0.1 = 1.9 m
+    assert cd._admissible(ctx, cell, fits) == []
+    too_long = SimpleNamespace(theta_max=np.array([0.5, 1.0]))  # 2.1 m
+    (why,) = cd._admissible(ctx, cell, too_long)
+    assert "stroke ±1 m" in why
+    assert "2.1 m of chord" in why
