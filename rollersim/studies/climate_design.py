@@ -986,7 +986,7 @@ def _verify_one(item) -> dict:
     from rollersim.blade.analysis import roller_rotations  # noqa: PLC0415
     from rollersim.core.artefacts import cache_dir  # noqa: PLC0415
     from rollersim.core.outputs import atomic_write_text  # noqa: PLC0415
-    from rollersim.turbine.loads import deck_of  # noqa: PLC0415
+    from rollersim.turbine.loads import deck_inputs  # noqa: PLC0415
     from rollersim.turbine.run import turbine  # noqa: PLC0415
 
     spec, damper, x0, band, key, n = item
@@ -998,8 +998,7 @@ def _verify_one(item) -> dict:
                 return got
         except (OSError, ValueError):
             pass  # recomputed below and rewritten
-    deck = {} if spec.deck is None else {"turbine": deck_of(spec.deck).structure, "aero": deck_of(spec.deck).aero}
-    r = turbine(spec.field(), spec.t, dt=spec.dt, t_settle=spec.t_settle, damper=damper, x0=x0, **deck)
+    r = turbine(spec.field(), spec.t, dt=spec.dt, t_settle=spec.t_settle, damper=damper, x0=x0, **deck_inputs(spec))
     tmd = isinstance(damper, params.LinearTMD)
     th = np.asarray(r["z1" if tmd else "theta1"], float)[:n]
     got = {

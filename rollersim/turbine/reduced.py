@@ -126,19 +126,24 @@ def _from_linearization(lin, c) -> CoupledEdge:
     )
 
 
-def _edge_path(V0: float, n_azimuth: int | None, t_settle: float | None) -> Path:
-    """The cache entry of `coupled_edge` (V0, n_azimuth, t_settle), defaults resolved."""
-    from rollersim.core.artefacts import cache_dir  # noqa: PLC0415
+def _linearization_args(n_azimuth: int | None, t_settle: float | None) -> tuple[int, float]:
+    """`coupled_edge`'s n_azimuth and t_settle with the linearisation's defaults for None."""
     from rollersim.turbine import aeroelastic as ae  # noqa: PLC0415
 
-    n_azimuth = ae.N_AZIMUTH if n_azimuth is None else int(n_azimuth)
-    t_settle = ae.T_SETTLE_LIN if t_settle is None else float(t_settle)
+    return (ae.N_AZIMUTH if n_azimuth is None else int(n_azimuth)), (
+        ae.T_SETTLE_LIN if t_settle is None else float(t_settle)
+    )
+
+
+def _edge_path(V0: float, n_azimuth: int, t_settle: float) -> Path:
+    """The cache entry of `coupled_edge` (V0, n_azimuth, t_settle)."""
+    from rollersim.core.artefacts import cache_dir  # noqa: PLC0415
+
     return cache_dir() / "reduced" / f"{_key(V0, n_azimuth, t_settle)}.json"
 
 
 #: cache entry → the Future of the subprocess computing it (`prefetch_coupled_edge`).
 _EDGE_JOBS: dict[Path, object] = {}
-_EDGE_POOL: list = []  # the thread that waits for those subprocesses, made by the first prefetch
 _EDGE_CHILD = (
     "import sys; sys.path.insert(0, sys.argv[1]); from rollersim.turbine.reduced import coupled_edge; "
     "coupled_edge(float(sys.argv[2]), n_azimuth=int(sys.argv[3]), t_settle=float(sys.argv[4]))"
@@ -154,23 +159,18 @@ def prefetch_coupled_edge(V0: float, *, n_azimuth: int | None = None, t_settle: 
     and their run need beside it: a process of its own runs it truly alongside. It writes the cache entry that
     `coupled_edge` reads; should it fail, `coupled_edge` computes the entry itself and reports the error.
     """
-    import concurrent.futures  # noqa: PLC0415
     import subprocess  # noqa: PLC0415
     import sys  # noqa: PLC0415
 
-    from rollersim.core import interrupt  # noqa: PLC0415
-    from rollersim.turbine import aeroelastic as ae  # noqa: PLC0415
+    from rollersim.core import background, interrupt  # noqa: PLC0415
 
+    n_azimuth, t_settle = _linearization_args(n_azimuth, t_settle)
     path = _edge_path(V0, n_azimuth, t_settle)
     if path.is_file() or path in _EDGE_JOBS:
         return
-    n_azimuth = ae.N_AZIMUTH if n_azimuth is None else int(n_azimuth)
-    t_settle = ae.T_SETTLE_LIN if t_settle is None else float(t_settle)
     package_root = str(Path(__file__).resolve().parents[2])  # this rollersim, whatever the child's sys.path
     argv = [sys.executable, "-c", _EDGE_CHILD, package_root, repr(float(V0)), str(n_azimuth), repr(t_settle)]
-    if not _EDGE_POOL:
-        _EDGE_POOL.append(concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="rollersim-linearize"))
-    _EDGE_JOBS[path] = _EDGE_POOL[0].submit(
+    _EDGE_JOBS[path] = background.pool("linearize").submit(
         interrupt.run_process, argv, timeout=_EDGE_TIMEOUT_S, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
     )
 
@@ -192,9 +192,8 @@ def coupled_edge(V0: float = 15.0, *, n_azimuth: int | None = None, t_settle: fl
     from rollersim.turbine import run  # noqa: PLC0415
 
     run.check_wind_speed("V0", V0)
+    n_azimuth, t_settle = _linearization_args(n_azimuth, t_settle)
     path = _edge_path(V0, n_azimuth, t_settle)
-    n_azimuth = ae.N_AZIMUTH if n_azimuth is None else int(n_azimuth)
-    t_settle = ae.T_SETTLE_LIN if t_settle is None else float(t_settle)
     job = _EDGE_JOBS.pop(path, None)
     if job is not None:  # a prefetch under way: its entry, or (it failed) the computation here
         with contextlib.suppress(Exception):

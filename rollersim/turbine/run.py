@@ -33,6 +33,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from rollersim.core import background
 from rollersim.core.artefacts import (
     CFLAGS,
     CFLAGS_ONCE_PER_SAMPLE,
@@ -211,9 +212,6 @@ def _compiled(c: Coupled, what: str, backend: str) -> _Compiled:
     return pending.result()
 
 
-_PREFETCH: list[concurrent.futures.ThreadPoolExecutor] = []  # made by the first `prefetch`
-
-
 def prefetch(c: Coupled, backend: str = "compiled") -> None:
     """Start building the compiled loop and outputs of `c` in the background; its run then waits for them.
 
@@ -222,11 +220,8 @@ def prefetch(c: Coupled, backend: str = "compiled") -> None:
     """
     if backend != "compiled":
         return
-    with _COMPILED_LOCK:
-        if not _PREFETCH:  # two threads: the loop and the outputs side by side
-            _PREFETCH.append(concurrent.futures.ThreadPoolExecutor(2, thread_name_prefix="rollersim-compile"))
-    for what in ("observe", "chunk"):
-        _PREFETCH[0].submit(_compiled, c, what, backend)
+    for what in ("chunk", "observe"):  # two threads: the loop and the outputs side by side
+        background.pool("compile", 2).submit(_compiled, c, what, backend)
 
 
 def run(
@@ -333,12 +328,8 @@ def run_lanes(
     )
     Z0 = [initial_state(cj, dt) for cj in lanes]  # one set of static Functions for all (`fast_static_functions`)
     dt_max = [check_time_step(cj, z0, dt, allow_coarse_dt=allow_coarse_dt) for cj, z0 in zip(lanes, Z0, strict=True)]
-    # The two C compiles of a cold cache (about 14 s and 7 s at -O3) run side by side: the compiler is a
-    # subprocess, so the thread does not hold the GIL while it waits.
-    with concurrent.futures.ThreadPoolExecutor(1) as pool:
-        pending = pool.submit(_compiled, c, "observe", backend)
-        chunk = _compiled(c, "chunk", backend)
-        observe = pending.result()
+    prefetch(c, backend)  # the two C compiles of a cold cache side by side (unless a caller started them)
+    chunk, observe = _compiled(c, "chunk", backend), _compiled(c, "observe", backend)
     n_chunks = -(-n // CHUNK)
     keep = np.arange(n_settle, n + 1, every)  # step indices written
     Zk = [np.empty((keep.size, c.nz)) for _ in lanes]
@@ -356,19 +347,24 @@ def run_lanes(
     L = load_parameters(c.turbine, c.op.rotor_speed)
     Y = [np.empty((keep.size, observe.n_out)) for _ in lanes]
     blk_T, blk_D = np.empty(CHUNK), np.empty((CHUNK, c.wind.n_data))
-    blk = {"start": 0, "fill": 0}
+    blk_start = blk_fill = 0  # the block's first stored sample, and how many it holds
     observing: list[concurrent.futures.Future] = []
 
     def store_wind(T_rows: np.ndarray, D_rows: np.ndarray) -> None:
         """Add the stored samples' instants and wind data; a full block goes to the outputs' thread."""
-        for i in range(T_rows.size):
-            blk_T[blk["fill"]], blk_D[blk["fill"]] = T_rows[i], D_rows[i]
-            blk["fill"] += 1
-            if blk["fill"] == CHUNK:
+        nonlocal blk_fill
+        i = 0
+        while i < T_rows.size:
+            take = min(CHUNK - blk_fill, T_rows.size - i)
+            to, fro = slice(blk_fill, blk_fill + take), slice(i, i + take)
+            blk_T[to], blk_D[to] = T_rows[fro], D_rows[fro]
+            blk_fill, i = blk_fill + take, i + take
+            if blk_fill == CHUNK:
                 flush()
 
     def flush() -> None:
-        m, k = blk["fill"], blk["start"]
+        nonlocal blk_start, blk_fill
+        m, k = blk_fill, blk_start
         if m == 0:
             return
         T, D = blk_T.copy(), blk_D.copy()
@@ -378,7 +374,7 @@ def run_lanes(
             for j in range(n_lanes)
             if errors[j] is None
         )
-        blk["start"], blk["fill"] = k + m, 0
+        blk_start, blk_fill = k + m, 0
 
     def advance(j: int, D: np.ndarray, T: np.ndarray, k0: int) -> None:
         Zb = Zbuf[j]
