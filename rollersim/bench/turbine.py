@@ -53,7 +53,7 @@ def _loop_time(c, z0: np.ndarray, n_steps: int, dt: float) -> tuple[float, float
     chunk = _compiled(c, "chunk", "compiled")
     Z = np.empty((CHUNK + 1, c.nz))
     Z[0] = z0
-    D = np.ascontiguousarray(c.wind.data(np.zeros(CHUNK + 1)).T)
+    D = np.ascontiguousarray(c.wind.data(np.zeros(CHUNK)).T)
     p, dt_arr = np.ascontiguousarray(c.p), np.array([dt])
     n_chunks = math.ceil(n_steps / CHUNK)
     wall, cpu = time.perf_counter(), time.process_time()

@@ -239,18 +239,25 @@ def blade_blocks(c: Coupled) -> list[tuple[str, int, int]]:
 
     The induction angles φ0 (one per BEM station and blade) and the blade pitch (one per blade), from
     `Coupled.split`, and the aerodynamic states of `Coupled.split_aero` (each blade-major): DBEMT's filtered
-    and induced velocities (axial, then tangential), the dynamic-stall separation f_s and the tower factors
-    (g_u, g_v per station). A new per-blade state of the step is listed here so that the MBC transforms it too.
+    and induced velocities (axial, then tangential) and the dynamic-stall separation f_s, and the flap and edge
+    loads of the two previous steps (`Coupled.split_loads`). A new per-blade state of the step is listed here
+    so that the MBC transforms it too.
     """
     idx = np.arange(c.nz)
     _, phi, _, pitch = c.split(idx)
     blocks = [("phi0", int(phi[0]), phi.size // 3), ("pitch", int(pitch[0]), 1)]
-    y, v, fs, g = c.split_aero(idx)
+    y, v, fs = c.split_aero(idx)
     for name, part in (("dbemt_y", y), ("dbemt_v", v)):
         if part.size:  # axial then tangential, m each
             half = part.size // 2
             blocks += [(f"{name}_axial", int(part[0]), half // 3), (f"{name}_tangential", int(part[half]), half // 3)]
-    blocks += [(name, int(part[0]), part.size // 3) for name, part in (("fs", fs), ("tower", g)) if part.size]
+    if fs.size:
+        blocks.append(("fs", int(fs[0]), fs.size // 3))
+    # The load history (`Coupled.split_loads`, in DOF order): the generalised loads on each blade's modes.
+    coords = list(c.model.state_names[: c.nq])
+    for lag, part in enumerate(c.split_loads(idx), start=1):
+        for stem in ("qf", "qe"):
+            blocks.append((f"Q{lag}_{stem}", int(part[c.loaded.index(coords.index(f"{stem}1"))]), 1))
     return blocks
 
 
@@ -312,7 +319,7 @@ _FUNCTIONS: dict = {}
 
 
 def _step_and_jacobian(c: Coupled) -> tuple[ca.Function, ca.Function, ca.Function]:
-    """The step F(z, d0, d1, t, dt, p, c), its Jacobian ∂F/∂z, and ``rotor(x, p) -> (ψ_1..3, Ω)``.
+    """The step F(z, d, t, dt, p, c), its Jacobian ∂F/∂z, and ``rotor(x, p) -> (ψ_1..3, Ω)``.
 
     Built once per structure of the step (the key of `rollersim.turbine.run._compiled`: everything that varies
     between operating points is an input).
@@ -352,9 +359,8 @@ def simulate_states(
     out = [np.asarray(z0, dtype=float)[None, :]]
     z = out[0][0]
     for k0 in range(0, n, CHUNK):
-        tk = t0 + dt * (k0 + np.arange(CHUNK + 1))
-        D = np.ascontiguousarray(c.wind.data(tk).T)
-        T = np.ascontiguousarray(tk[:-1])
+        T = t0 + dt * (k0 + np.arange(CHUNK))
+        D = np.ascontiguousarray(c.wind.data(T).T)
         if chunk.cfn is not None:
             Z = np.empty((CHUNK, c.nz))
             chunk.cfn([z, D, T, np.array([dt]), np.ascontiguousarray(c.p)], [Z])
@@ -404,8 +410,8 @@ def linearize_coupled(
     acc = np.zeros((n, n))
     speeds = []
     for z in np.atleast_2d(states):
-        zn = np.asarray(f(z, d, d, 0.0, dt, c.p, coef)).ravel()
-        Phi = np.asarray(jac(z, d, d, 0.0, dt, c.p, coef))[np.ix_(keep, keep)]
+        zn = np.asarray(f(z, d, 0.0, dt, c.p, coef)).ravel()
+        Phi = np.asarray(jac(z, d, 0.0, dt, c.p, coef))[np.ix_(keep, keep)]
         ends = []
         for zz in (z, zn):
             psi, om = (np.asarray(v).ravel() for v in rotor(zz[: c.nx], c.p))

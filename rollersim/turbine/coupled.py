@@ -183,14 +183,29 @@ class Coupled:
         return self.m if self.aero_options.dynamic_stall else 0
 
     @property
-    def n_tower(self) -> int:
-        """Number of carried tower-influence factors: (g_u, g_v) per station with the tower in a uniform wind."""
-        return 2 * self.m if self.aero_options.tower_influence and not self.wind.spatial else 0
+    def loaded(self) -> tuple[int, ...]:
+        """The DOFs that the aerodynamic loads act on: all but the generator angle q13 and the dampers' own.
+
+        `rollersim.turbine.step` checks this against the nonzeros of the loads' virtual work.
+        """
+        names = self.model.state_names[: self.nq]
+        return tuple(i for i, n in enumerate(names) if n != "q13" and n[:-1] not in ("theta", "z"))
+
+    @property
+    def n_history(self) -> int:
+        """Number of carried load states: the generalised aerodynamic forces of the two previous steps."""
+        return 2 * len(self.loaded)
 
     @property
     def nz(self) -> int:
-        """Size of the augmented state: structure, φ0, controller (4), pitch (3), DBEMT, dynamic stall, tower."""
-        return self.nx + self.m + 4 + 3 + self.n_dbemt + self.n_stall + self.n_tower
+        """Size of the augmented state: structure, φ0, controller (4), pitch (3), DBEMT, dynamic stall, loads."""
+        return self.nx + self.m + 4 + 3 + self.n_dbemt + self.n_stall + self.n_history
+
+    def split_loads(self, z):
+        """The generalised aerodynamic forces on `loaded` at the previous step's start and the one before."""
+        n = len(self.loaded)
+        k = self.nz - self.n_history
+        return z[k : k + n], z[k + n : k + 2 * n]
 
     def split(self, z):
         """x, φ0, controller state, pitch of an augmented state (the aerodynamic states: `split_aero`)."""
@@ -198,15 +213,13 @@ class Coupled:
         return z[:nx], z[nx : nx + m], z[nx + m : nx + m + 4], z[nx + m + 4 : nx + m + 7]
 
     def split_aero(self, z):
-        """The aerodynamic states: DBEMT y, v (2m each), f_s (m), tower factors g (2m); each empty when off.
+        """The aerodynamic states: DBEMT y, v (2m each), f_s (m); each empty when off.
 
-        v holds the axial then the tangential induced velocity (m/s); g the station-major (g_u, g_v) at the
-        step start (`rollersim.turbine.step._tower_start`).
+        v holds the axial then the tangential induced velocity (m/s).
         """
         k = self.nx + self.m + 7
         nd = self.n_dbemt // 2
-        ks = k + 2 * nd + self.n_stall
-        return z[k : k + nd], z[k + nd : k + 2 * nd], z[k + 2 * nd : ks], z[ks : ks + self.n_tower]
+        return z[k : k + nd], z[k + nd : k + 2 * nd], z[k + 2 * nd : k + 2 * nd + self.n_stall]
 
     def pidx(self, name: str) -> int:
         """Position of a model parameter in p."""

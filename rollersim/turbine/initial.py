@@ -73,7 +73,7 @@ def initial_state(c: Coupled, dt: float, t0: float = 0.0) -> np.ndarray:
     st = c.bem.steady(op.wind_speed, op.rotor_speed, op.pitch)
     z[nx : nx + m] = np.tile(np.asarray(st.phi).ravel(), 3)
     z[nx + m : nx + m + 4] = c.controller.initial_state(c.controller.gear_ratio * op.rotor_speed, op.pitch)
-    z[nx + m + 4 :] = op.pitch
+    z[nx + m + 4 : nx + m + 7] = op.pitch
     # q12: rotor azimuth relative to the nacelle, spinning at the operating speed, blade 1 up at t0; the
     # generator at N times that speed; q13 (its angle) follows from the static drivetrain twist.
     gear = c.p[c.pidx("N_gear")]
@@ -91,7 +91,7 @@ def initial_state(c: Coupled, dt: float, t0: float = 0.0) -> np.ndarray:
         if not np.all(np.isfinite(acc[free])) or not np.all(np.isfinite(z)):
             raise ConvergenceError(_static_failure(c, "the accelerations are not finite", acc, free, names))
         if np.max(np.abs(acc[free])) < _STATIC_TOL:
-            z[nx + m + 7 :] = np.asarray(aero_eq(z, t0, d, dt, c.p)).ravel()  # DBEMT, f_s, tower factors
+            z[nx + m + 7 :] = np.asarray(aero_eq(z, t0, d, dt, c.p)).ravel()  # DBEMT, f_s, load history
             return z
         if iteration == _NEWTON_ITERATIONS:
             break

@@ -397,13 +397,13 @@ def run_lanes(
             k0 = k_chunk * CHUNK
             tk = (k0 + np.arange(CHUNK + 1)) * dt
             D = np.ascontiguousarray(c.wind.data(np.minimum(tk, n * dt)).T)  # shared by the lanes
-            T = np.ascontiguousarray(tk[:-1])
+            T, D_steps = np.ascontiguousarray(tk[:-1]), D[:-1]  # the steps take the wind at their starts
             active = [j for j in range(n_lanes) if errors[j] is None]
             if lane_pool is None:
                 for j in active:
-                    advance(j, D, T, k0)
+                    advance(j, D_steps, T, k0)
             else:
-                list(lane_pool.map(lambda j: advance(j, D, T, k0), active))  # noqa: B023  (used before the next chunk)
+                list(lane_pool.map(lambda j: advance(j, D_steps, T, k0), active))  # noqa: B023  (used before the next chunk)
             last = min(CHUNK, n - k0)
             sel = keep[(keep > k0) & (keep <= k0 + last)]
             for j in active:

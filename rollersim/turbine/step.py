@@ -11,24 +11,27 @@ One time step (`_step_function`) is one CasADi Function:
    (README, 'Aerodynamics'); a, a' are held over the step, and so are the induced velocities of the loads: a V_x,
    a' V_y, or with dynamic inflow the DBEMT state (`rollersim.turbine.unsteady`), which, like the
    dynamic-stall state f_s, takes its update once per step from the step start's values;
-3. fixed-step RK4 of the structure. Each of the four stages evaluates the exact station kinematics mapped
-   over the 3 × 17 AeroDyn stations (``{model}_station``), the wind at the stations, the BEM loads with the
-   structural velocities in the inflow (`BEM.loads_function`), their virtual work on every DOF
-   (`BEM.generalized_forces`) and the generated ``{model}_xdot`` (M solved numerically inside it). The
-   pitch is linear over the step between the actuator's values, the wind linear between its samples.
+3. the aerodynamic loads at the step start (`_loads_function`): the exact station kinematics of the 3 × 17
+   AeroDyn stations, the wind at their positions (with the tower's potential flow), the BEM loads with the
+   structural velocities in the inflow (`BEM.loads_function`) and their virtual work on every DOF;
+4. fixed-step RK4 of the generated ``{model}_xdot`` (M solved numerically inside it), its loads extrapolated
+   over the step from those of this step's start and the two before, as OpenFAST's glue code extrapolates a
+   module's inputs (explicit loose coupling, InterpOrder = 2: `_step_function`). The pitch is linear over the
+   step between the actuator's values.
 
 The augmented state z = [x; φ0; controller (ω_f, ∫e, θ_cmd, T_g); pitch (3); DBEMT y, v (4m, when on);
-f_s (m, when dynamic stall is on); tower factors (2m, tower on in a uniform wind)] (`Coupled.split`,
-`Coupled.split_aero`) is advanced by `mapaccum` over
+f_s (m, when dynamic stall is on); the loads of the two previous steps (`Coupled.loaded`)] (`Coupled.split`,
+`Coupled.split_aero`, `Coupled.split_loads`) is advanced by `mapaccum` over
 `CHUNK` steps inside one Function (`chunk_function`), which `rollersim.turbine.run` compiles and calls once
 per chunk. The output channels (`rollersim.turbine.channels`, in `output_channels` order) come from a second
-Function (`observe_function`) mapped over the stored samples. `static_functions` give the accelerations at a
-state and their Jacobians, for the static start and the time-step check (`rollersim.turbine.initial`).
+Function (`observe_function`) mapped over the stored samples; their loads are those of the step starting
+there. `static_functions` give the accelerations at a state and their Jacobians, for the static start and
+the time-step check (`rollersim.turbine.initial`).
 
 Every Function is built from a `Coupled` (`rollersim.turbine.coupled`), the wind entering through the hook of
-`rollersim.turbine.wind_input`. The compile cache is keyed by the hash of a Function's C source: their names
-and graphs are part of the key; the step's and the chunk's names carry `AeroOptions.tag`. The tower's
-potential flow needs the stations' positions, so with it on the loop evaluates them at every stage.
+`rollersim.turbine.wind_input` (at the step starts: α = 0). The compile cache is keyed by the hash of a
+Function's C source: their names and graphs are part of the key; the step's and the chunk's names carry
+`AeroOptions.tag`.
 """
 
 from __future__ import annotations
@@ -138,20 +141,8 @@ def _loads_fn(c: Coupled, dynamic_stall: bool) -> ca.Function:
 
 
 def _positions(c: Coupled) -> bool:
-    """Whether the step start needs the stations' positions: a wind that varies in space, or the tower's influence."""
+    """Whether the loads need the stations' positions: a wind that varies in space, or the tower's influence."""
     return c.wind.spatial or c.aero_options.tower_influence
-
-
-def _extrapolated(c: Coupled) -> bool:
-    """Whether the stages take the tower's influence interpolated over the step (tower on, uniform wind).
-
-    The factors g (`_tower_fn`) are evaluated at the step start and at the step end's positions extrapolated
-    from it, pos0 + dt (v_n e_n + v_t e_t)|t0 with the tower top at q + dt q̇ (dropping the radial velocity
-    and the path's curvature: 1.0 cm at the NREL 5 MW's tip for dt = 0.01 s, against a tower radius of
-    2-3 m), and taken linear in between, g(α) = g0 + α (g1 − g0): second order in dt like the stages, and
-    two evaluations a step instead of five, without the stages' positions (a third of their kinematics).
-    """
-    return c.aero_options.tower_influence and not c.wind.spatial
 
 
 def _tower_top(c: Coupled, x):
@@ -175,28 +166,11 @@ def _apply_tower(V, g):
     return ca.vertcat(V[0, :] * g[0, :], V[1, :] + V[0, :] * g[1, :], V[2, :])
 
 
-def _tower_start(c: Coupled, x, kin, p, dt, carried=None):
-    """(g0, ext, g1): the tower factors at the step start, the stages' inputs [g0, g1 − g0], those at its end.
-
-    g0 is None without the tower; ext and g1 are empty unless `_extrapolated` (a spatial wind's stages
-    evaluate g at their own positions). With `carried` (the factors of the previous step's end, `Coupled.
-    split_aero`) g0 is taken from it, so that a step evaluates the tower once: at its extrapolated end, which
-    the step carries to the next one. dt = 0 gives the factors at x alone (the static functions).
-    """
+def _tower(c: Coupled, x, kin, p):
+    """The tower factors g at the stations' positions of `kin`, or None without the tower's influence."""
     if not c.aero_options.tower_influence:
-        return None, [], []
-    vn, vt, pos, En, Et = kin[:5]
-    h_top = p[c.pidx("h_top")]
-    if carried is not None and _extrapolated(c):
-        g0 = ca.reshape(carried, 2, c.m)
-    else:
-        g0 = _tower_fn(c)(pos, _tower_top(c, x), h_top)
-    if not _extrapolated(c):
-        return g0, [], []
-    pos1 = pos + dt * (En * ca.repmat(vn.T, 3, 1) + Et * ca.repmat(vt.T, 3, 1))
-    top1 = _tower_top(c, x) + dt * _tower_top(c, x[c.nq :])
-    g1 = _tower_fn(c)(pos1, top1, h_top)
-    return g0, [g0, g1 - g0], [ca.vec(g1)]
+        return None
+    return _tower_fn(c)(kin[2], _tower_top(c, x), p[c.pidx("h_top")])
 
 
 @functools.cache
@@ -308,88 +282,100 @@ def _structure(c: Coupled, xdot: ca.Function | None) -> ca.Function:
     return c.model.function("xdot_coeffs", c.variant) if xdot is None else xdot
 
 
-def _stage_function(c: Coupled, dynamic_stall: bool, xdot: ca.Function | None = None) -> ca.Function:
-    """``stage(x, t, kin…, alpha, d0, d1, pitch, pitch_rate, Tg, un, ut[, fs], p, c[, g0, dg]) -> (xdot, α, W, fst)``.
+def _loads_function(c: Coupled, dynamic_stall: bool) -> ca.Function:
+    """``loads(x, kin…, d, pitch, un, ut[, fs], p) -> (Q, W, fst)``: the aerodynamic loads at one state.
 
-    From given kinematics (positions only for a spatial wind); with `_extrapolated` the tower factors are
-    g0 + alpha dg, otherwise (tower and spatial wind) they are evaluated at the stage's positions. Outputs
-    alpha, W, fst: the stations' angle of attack, relative speed and f_s^st (the dynamic-stall update's input).
+    Q (nq) the generalised forces of the BEM loads at the stations (`_aero`), zero on the DOFs that no load
+    acts on (the generator, the dampers: `Coupled.loaded`); W, fst the stations' relative speed and f_s^st
+    (the dynamic-stall update's inputs). The tower factors are evaluated at the stations' positions in `kin`.
     """
-    nx, nd = c.nx, c.wind.n_data
-    x, t, alpha = ca.MX.sym("x", nx), ca.MX.sym("t"), ca.MX.sym("alpha")
-    kin_fn = _kinematics_function(c, c.wind.spatial)
+    kin_fn = _kinematics_function(c, _positions(c))
+    x, d = ca.MX.sym("x", c.nx), ca.MX.sym("d", c.wind.n_data)
     kin = [ca.MX.sym(kin_fn.name_out(i), kin_fn.sparsity_out(i)) for i in range(kin_fn.n_out())]
-    d0, d1, pitch, Tg = ca.MX.sym("d0", nd), ca.MX.sym("d1", nd), ca.MX.sym("pitch", 3), ca.MX.sym("Tg")
-    pitch_rate = ca.MX.sym("pitch_rate", 3)
+    pitch, p = ca.MX.sym("pitch", 3), ca.MX.sym("p", len(c.p))
     ind = _stage_args(c, dynamic_stall)
     fs = ind[2] if dynamic_stall else 0
-    p = ca.MX.sym("p", len(c.p))
-    coef = ca.MX.sym("c", c.model.function("coeffs", c.variant).size1_out(0))
-    ext = [ca.MX.sym("g0", 2, c.m), ca.MX.sym("dg", 2, c.m)] if _extrapolated(c) else []
-    g = ext[0] + alpha * ext[1] if ext else _tower_start(c, x, kin, p, 0)[0]
-    aero = _aero(c, g, kin, alpha, d0, d1, pitch, ind[0], ind[1], fs, p, dynamic_stall)
-    u = ca.vertcat(aero["Q"], Tg, _pitch_inputs(pitch, pitch_rate))
-    xd = _structure(c, xdot)(x, u, t, c.unpack(p)[0], coef)
+    aero = _aero(c, _tower(c, x, kin, p), kin, 0, d, d, pitch, ind[0], ind[1], fs, p, dynamic_stall)
+    stray = set(aero["Q"].sparsity().row()) - set(c.loaded)
+    if stray:  # a load on a DOF that `Coupled.loaded` leaves out would be lost by the load history
+        names = sorted(c.model.state_names[i] for i in stray)
+        raise RuntimeError(f"aerodynamic loads on {names}, which Coupled.loaded leaves out")
+    Q = ca.densify(aero["Q"])
     return ca.Function(
-        "turbine_stage" + "_ds" * dynamic_stall + "_ext" * bool(ext),
-        [x, t, *kin, alpha, d0, d1, pitch, pitch_rate, Tg, *ind, p, coef, *ext],
-        [xd, aero["alpha"], aero["W"], aero["fst"]],
+        "turbine_loads" + "_ds" * dynamic_stall, [x, *kin, d, pitch, *ind, p], [Q, aero["W"], aero["fst"]]
     )
 
 
-def _rhs_function(c: Coupled, dynamic_stall: bool, xdot: ca.Function | None = None) -> ca.Function:
-    """``rhs(x, t, alpha, d0, d1, pitch, pitch_rate, Tg, un, ut[, fs], p, c[, g0, dg]) -> xdot``: one stage."""
+def _rhs_function(c: Coupled, dynamic_stall: bool) -> ca.Function:
+    """``rhs(x, t, d, pitch, Tg, un, ut[, fs], p, c) -> xdot``: ẋ with the loads of this state, the pitch held.
+
+    For the static start and the time-step check (`static_functions`); the run's step holds the loads over
+    the step instead (`_step_function`).
+    """
     nx, nd = c.nx, c.wind.n_data
-    x, t, alpha = ca.MX.sym("x", nx), ca.MX.sym("t"), ca.MX.sym("alpha")
-    d0, d1, pitch, Tg = ca.MX.sym("d0", nd), ca.MX.sym("d1", nd), ca.MX.sym("pitch", 3), ca.MX.sym("Tg")
-    pitch_rate = ca.MX.sym("pitch_rate", 3)
+    x, t, d, pitch, Tg = ca.MX.sym("x", nx), ca.MX.sym("t"), ca.MX.sym("d", nd), ca.MX.sym("pitch", 3), ca.MX.sym("Tg")
     ind = _stage_args(c, dynamic_stall)
     p = ca.MX.sym("p", len(c.p))
     coef = ca.MX.sym("c", c.model.function("coeffs", c.variant).size1_out(0))
-    ext = [ca.MX.sym("g0", 2, c.m), ca.MX.sym("dg", 2, c.m)] if _extrapolated(c) else []
-    kin = _kinematics_function(c, c.wind.spatial)(x, t, p, ca.vertcat(pitch, pitch_rate))
-    stage = _stage_function(c, dynamic_stall, xdot)
-    xd = stage(x, t, *kin, alpha, d0, d1, pitch, pitch_rate, Tg, *ind, p, coef, *ext)[0]
-    args = [x, t, alpha, d0, d1, pitch, pitch_rate, Tg, *ind, p, coef, *ext]
-    names = ["x", "t", "alpha", "d0", "d1", "pitch", "pitch_rate", "Tg", *(i.name() for i in ind), "p", "c"]
-    names += ["g0", "dg"] if ext else []
-    return ca.Function("turbine_rhs" + "_ds" * dynamic_stall + "_ext" * bool(ext), args, [xd], names, ["xdot"])
+    still = ca.MX.zeros(3)
+    kin = _kinematics_function(c, _positions(c))(x, t, p, ca.vertcat(pitch, still))
+    Q = _loads_function(c, dynamic_stall)(x, *kin, d, pitch, *ind, p)[0]
+    xd = _structure(c, None)(x, ca.vertcat(Q, Tg, _pitch_inputs(pitch, still)), t, c.unpack(p)[0], coef)
+    args = [x, t, d, pitch, Tg, *ind, p, coef]
+    names = ["x", "t", "d", "pitch", "Tg", *(i.name() for i in ind), "p", "c"]
+    return ca.Function("turbine_rhs" + "_ds" * dynamic_stall, args, [xd], names, ["xdot"])
 
 
-def _stage_kin(c: Coupled, kin):
-    """The step start's kinematics as the stage takes them: without positions unless the wind is spatial."""
-    if c.wind.spatial or not _positions(c):
-        return kin
-    lean = _kinematics_function(c, False)
-    return [*kin[:2], ca.MX(lean.sparsity_out(2)), *kin[3:]]
+#: The structure's loads over a step at its fraction s ∈ [0, 1] (`_step_function`): the weights of the loads at
+#: the step start t_k and at t_k − dt, t_k − 2 dt in the quadratic through the three (OpenFAST's InterpOrder = 2).
+def _extrapolation_weights(s: float) -> tuple[float, float, float]:
+    return 1 + 1.5 * s + 0.5 * s * s, -(2 * s + s * s), 0.5 * s + 0.5 * s * s
 
 
 def _step_function(c: Coupled, xdot: ca.Function | None = None) -> ca.Function:
-    """``step(z, d0, d1, t, dt, p, c) -> z_next``: controller, actuator, induction, then one RK4 step."""
-    nd = c.wind.n_data
-    z, d0, d1 = ca.MX.sym("z", c.nz), ca.MX.sym("d0", nd), ca.MX.sym("d1", nd)
+    """``step(z, d, t, dt, p, c) -> z_next``: controller, actuator, induction and loads, then one RK4 step.
+
+    The coupling is OpenFAST's explicit loose coupling (its glue code with NumCrctn = 0; Jonkman, "The New
+    Modularization Framework for the FAST Wind Turbine CAE Tool", NREL/CP-5000-57228, 2013; Sprague, Jonkman
+    and Jonkman, AIAA 2015-1461): the aerodynamics are evaluated once per step, at its start, from the
+    structure's state there, and the structure's RK4 stages take the loads extrapolated over the step on the
+    quadratic through the loads at t_k, t_k − dt and t_k − 2 dt (InterpOrder = 2, the shipped deck's), carried in
+    z (`Coupled.split_loads`). The loads at every step start follow the motion there, so the aerodynamic damping
+    is kept; the coupling error is third order in dt (`tests/turbine/test_step.py` measures its order).
+    """
+    z, d = ca.MX.sym("z", c.nz), ca.MX.sym("d", c.wind.n_data)
     t, dt, p = ca.MX.sym("t"), ca.MX.sym("dt"), ca.MX.sym("p", len(c.p))
     coef = ca.MX.sym("c", c.model.function("coeffs", c.variant).size1_out(0))
     x, phi0, xc, pitch = c.split(z)
-    dbemt_y, dbemt_v, fs, g_carried = c.split_aero(z)
+    dbemt_y, dbemt_v, fs = c.split_aero(z)
+    Q1, Q2 = c.split_loads(z)
     ds = c.aero_options.dynamic_stall
-    _, Om, omega_gen, _, _ = c.model.function("rotor")(x, t, c.unpack(p)[0])
+    pm = c.unpack(p)[0]
+    _, Om, omega_gen, _, _ = c.model.function("rotor")(x, t, pm)
     xc_next, Tg, cmd = c.controller.step_function()(xc, omega_gen, dt)
     pitch_next = c.controller.actuator_function(3)(pitch, cmd, dt)
     rate = (pitch_next - pitch) / dt  # the pitch is linear over the step
     kin0 = _kinematics_function(c, _positions(c))(x, t, p, ca.vertcat(pitch, rate))
-    g0, ext, g_next = _tower_start(c, x, kin0, p, dt, g_carried)
-    vx0, vy0 = _inflow(c, g0, kin0, d0, Om, p)
+    g0 = _tower(c, x, kin0, p)
+    vx0, vy0 = _inflow(c, g0, kin0, d, Om, p)
     phi0_next, a, ap = _induction_fn(c.bem)(phi0, vx0, vy0, pitch)
     un, ut = _induced(c, a, ap, vx0, vy0, dbemt_v)
-    rhs, stage = _rhs_function(c, ds, xdot), _stage_function(c, ds, xdot)
-    pitch_mid = (pitch + pitch_next) / 2
-    tail = (d0, d1)
-    held = (Tg, un, ut, *([fs] if ds else []), p, coef, *ext)
-    k1, _, W1, fst1 = stage(x, t, *_stage_kin(c, kin0), 0, *tail, pitch, rate, *held)
-    k2 = rhs(x + dt / 2 * k1, t + dt / 2, 0.5, *tail, pitch_mid, rate, *held)
-    k3 = rhs(x + dt / 2 * k2, t + dt / 2, 0.5, *tail, pitch_mid, rate, *held)
-    k4 = rhs(x + dt * k3, t + dt, 1, *tail, pitch_next, rate, *held)
+    Q, W0, fst0 = _loads_function(c, ds)(x, *kin0, d, pitch, un, ut, *([fs] if ds else []), p)
+    loaded = list(c.loaded)
+    Q0 = Q[loaded]
+    structure = _structure(c, xdot)
+
+    def stage(xs, s):
+        w0, w1, w2 = _extrapolation_weights(s)
+        Qs = ca.MX.zeros(c.nq)
+        Qs[loaded] = w0 * Q0 + w1 * Q1 + w2 * Q2
+        pitch_s = pitch + s * (pitch_next - pitch)
+        return structure(xs, ca.vertcat(Qs, Tg, _pitch_inputs(pitch_s, rate)), t + s * dt, pm, coef)
+
+    k1 = stage(x, 0)
+    k2 = stage(x + dt / 2 * k1, 0.5)
+    k3 = stage(x + dt / 2 * k2, 0.5)
+    k4 = stage(x + dt * k3, 1)
     x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     aero_next = []
     if c.n_dbemt:  # Øye's filters, once per step, on the quasi-steady induced velocity of this step's start
@@ -400,19 +386,18 @@ def _step_function(c: Coupled, xdot: ca.Function | None = None) -> ca.Function:
     if ds:  # f_s relaxes towards f_s^st(α) of the step start, α and W held over the step
         chord = np.tile(c.bem.chord, 3)
         t_f0 = [c.ua[int(k)].t_f0 for k in np.tile(c.bem.airfoil, 3)]
-        aero_next.append(dynamic_stall_update_function(chord, t_f0)(fs, fst1, W1, dt))
-    aero_next += g_next  # the tower factors at the step end, the next step's start
+        aero_next.append(dynamic_stall_update_function(chord, t_f0)(fs, fst0, W0, dt))
     return ca.Function(
         "turbine_step_" + c.aero_options.tag,
-        [z, d0, d1, t, dt, p, coef],
-        [ca.vertcat(x_next, phi0_next, xc_next, pitch_next, *aero_next)],
-        ["z", "d0", "d1", "t", "dt", "p", "c"],
+        [z, d, t, dt, p, coef],
+        [ca.vertcat(x_next, phi0_next, xc_next, pitch_next, *aero_next, Q0, Q1)],
+        ["z", "d", "t", "dt", "p", "c"],
         ["z_next"],
     )
 
 
 def chunk_function(c: Coupled, n_steps: int = CHUNK, xdot: ca.Function | None = None) -> ca.Function:
-    """``chunk(z0, D, T, dt, p) -> Z``: `n_steps` steps; D (n_data × n_steps+1) the wind at t_k, T (1 × n_steps).
+    """``chunk(z0, D, T, dt, p) -> Z``: `n_steps` steps; D (n_data × n_steps) the wind at t_k, T (1 × n_steps).
 
     `xdot` stands for the generated ``{model}_xdot_coeffs`` (default: that SX Function, inlined): the compiled
     loop passes it as a `casadi.external` of its own library (`rollersim.turbine.run`), so that the 17k-line
@@ -427,18 +412,18 @@ def chunk_function(c: Coupled, n_steps: int = CHUNK, xdot: ca.Function | None = 
     nd = c.wind.n_data
     ncoef = c.model.function("coeffs", c.variant).size1_out(0)
     n_inner = math.gcd(n_steps, BLOCK)
-    z, d0, d1 = ca.MX.sym("z", c.nz), ca.MX.sym("d0", nd, n_inner), ca.MX.sym("d1", nd, n_inner)
+    z, d = ca.MX.sym("z", c.nz), ca.MX.sym("d", nd, n_inner)
     T, dt, p, coef = ca.MX.sym("T", 1, n_inner), ca.MX.sym("dt"), ca.MX.sym("p", len(c.p)), ca.MX.sym("c", ncoef)
     inner = step.mapaccum("turbine_block_acc", n_inner)
     held = (ca.repmat(dt, 1, n_inner), ca.repmat(p, 1, n_inner), ca.repmat(coef, 1, n_inner))
-    block = ca.Function("turbine_block", [z, d0, d1, T, dt, p, coef], [inner(z, d0, d1, T, *held)])
+    block = ca.Function("turbine_block", [z, d, T, dt, p, coef], [inner(z, d, T, *held)])
     n_outer = n_steps // n_inner
-    z0, D = ca.MX.sym("z0", c.nz), ca.MX.sym("D", nd, n_steps + 1)
+    z0, D = ca.MX.sym("z0", c.nz), ca.MX.sym("D", nd, n_steps)
     T, dt, p = ca.MX.sym("T", 1, n_steps), ca.MX.sym("dt"), ca.MX.sym("p", len(c.p))
     coef = c.model.function("coeffs", c.variant)(c.unpack(p)[0])
     outer = block.mapaccum("turbine_acc", n_outer)
     held = (ca.repmat(dt, 1, n_outer), ca.repmat(p, 1, n_outer), ca.repmat(coef, 1, n_outer))
-    Z = outer(z0, D[:, :-1], D[:, 1:], T, *held)
+    Z = outer(z0, D, T, *held)
     return ca.Function(
         f"{c.model.name}_{c.wind.__class__.__name__.lower()}_{c.aero_options.tag}_chunk{n_steps}",
         [z0, D, T, dt, p],
@@ -489,14 +474,14 @@ def observe_function(c: Coupled, xdot: ca.Function | None = None) -> ca.Function
     pm = c.unpack(p)[0]
     coef = c.model.function("coeffs", c.variant)(pm)
     _, phi0, xc, pitch = c.split(ca.vertcat(x, rest))
-    _, dbemt_v, fs, _ = c.split_aero(ca.vertcat(x, rest))
+    _, dbemt_v, fs = c.split_aero(ca.vertcat(x, rest))
     psi, Om, wg, e_n, _ = c.model.function("rotor")(x, t, pm)
     _, Tg, cmd = c.controller.step_function()(xc, wg, dt)
     # The pitch rate over the step from this sample (the actuator's update; the pitch is linear over a step).
     pitch_rate = (c.controller.actuator_function(3)(pitch, cmd, dt) - pitch) / dt
     a_pitch = ca.vertcat(pitch, pitch_rate)
     kin = _kinematics_function(c)(x, t, p, a_pitch)
-    g = _tower_start(c, x, kin, p, 0)[0]
+    g = _tower(c, x, kin, p)
     vx0, vy0 = _inflow(c, g, kin, d, Om, p)
     a, ap = _induction_factors_fn(c.bem)(phi0, vx0, vy0, pitch)
     un, ut = _induced(c, a, ap, vx0, vy0, dbemt_v)
@@ -591,7 +576,8 @@ def static_functions(c: Coupled):
     ``f(z, t, d, dt, p) -> (q̈, φ0_next)``, ``jac(z, t, d, dt, p) -> (∂q̈/∂x, ∂ẋ/∂x)`` with the controller's torque,
     the pitch and the induction a, a' frozen at their values in z, and the aerodynamic states (DBEMT, f_s) at
     their quasi-steady values there; ``aero_eq(z, t, d, dt, p)`` gives those values (y, v of DBEMT, f_s) and
-    the tower factors at z, in the order of `Coupled.split_aero`.
+    the loads at z twice (the load history of a steady past), in the order of `Coupled.split_aero` and
+    `Coupled.split_loads`.
     """
     nd = c.wind.n_data
     x, rest = ca.MX.sym("x", c.nx), ca.MX.sym("rest", c.nz - c.nx)
@@ -602,25 +588,27 @@ def static_functions(c: Coupled):
     _, Tg, _ = c.controller.step_function()(xc, wg, dt)
     still = ca.MX.zeros(3)  # the pitch frozen
     kin = _kinematics_function(c)(x, t, p, ca.vertcat(pitch, still))
-    g, ext, _ = _tower_start(c, x, kin, p, 0)  # at x alone: dg = 0
+    g = _tower(c, x, kin, p)
     vx0, vy0 = _inflow(c, g, kin, d, Om, p)
     phi_next, a, ap = _induction_fn(c.bem)(phi0, vx0, vy0, pitch)
     ds = c.aero_options.dynamic_stall
-    # The aerodynamic states at their quasi-steady values: DBEMT's v = (a vx0, a' vy0), f_s = f_s^st(α).
+    # The aerodynamic states at their quasi-steady values: DBEMT's v = (a vx0, a' vy0), f_s = f_s^st(α); the
+    # loads of a steady past, the same at the last two step starts.
     fst = _aero(c, g, kin, 0, d, d, pitch, a * vx0, ap * vy0, 0, p, ds)["fst"]
-    g_vec = ca.vec(g) if c.n_tower else ca.MX(0, 1)
-    frozen = ca.Function("frozen", [x, rest, t, d, dt, p], [a * vx0, ap * vy0, fst, g_vec, Tg, phi_next])
+    Q = _aero(c, g, kin, 0, d, d, pitch, a * vx0, ap * vy0, fst, p, ds)["Q"]
+    Q_loaded = ca.densify(Q)[list(c.loaded)]
+    frozen = ca.Function("frozen", [x, rest, t, d, dt, p], [a * vx0, ap * vy0, fst, Tg, Q_loaded, phi_next])
     un_f, ut_f, fs_f, Tg_f = (ca.MX.sym(s, n) for s, n in (("un", c.m), ("ut", c.m), ("fs", c.m), ("Tg", 1)))
-    rhs = _rhs_function(c, ds)(x, t, 0, d, d, pitch, still, Tg_f, un_f, ut_f, *([fs_f] if ds else []), p, coef, *ext)
+    rhs = _rhs_function(c, ds)(x, t, d, pitch, Tg_f, un_f, ut_f, *([fs_f] if ds else []), p, coef)
     lin = ca.Function("lin", [x, rest, t, d, p, un_f, ut_f, fs_f, Tg_f], [rhs[c.nq :], ca.jacobian(rhs, x)])
     z = ca.MX.sym("z", c.nz)
     zx, zr = z[: c.nx], z[c.nx :]
     *fr, phi_z = frozen(zx, zr, t, d, dt, p)
-    acc, A = lin(zx, zr, t, d, p, fr[0], fr[1], fr[2], fr[4])
+    acc, A = lin(zx, zr, t, d, p, fr[0], fr[1], fr[2], fr[3])
     f = ca.Function("turbine_static", [z, t, d, dt, p], [acc, phi_z])
     jac = ca.Function("turbine_static_jac", [z, t, d, dt, p], [A[c.nq :, :], A])
     k = c.nx + c.m + 7
     states = ([(1 - DBEMT_K) * fr[0], (1 - DBEMT_K) * fr[1], fr[0], fr[1]] if c.n_dbemt else []) + [fr[2]] * ds
-    states += [fr[3]]  # the tower factors at x (empty without the carried tower)
+    states += [fr[4], fr[4]]
     aero_eq = ca.Function("turbine_aero_equilibrium", [z, t, d, dt, p], [ca.vertcat(z[k:k], *states)])
     return f, jac, aero_eq

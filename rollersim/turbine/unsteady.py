@@ -30,7 +30,7 @@
   (C_l/2 where f_s^st = 1). Drag and moment stay static. α0, C_lα (the file's C_nalpha) and T_f0 come from
   the airfoil files' UA data (`read_ua_parameters`, shipped as ``rollersim/data/nrel5mw_ua.csv``). One state
   per station, advanced once per time step by the exact exponential for α and U held (`dynamic_stall_update_function`);
-  the loads of every Runge–Kutta stage use f_s with the stage's own α, so attached-flow aerodynamic damping is
+  the loads at each step start use f_s with that instant's α, so attached-flow aerodynamic damping is
   unchanged. **Not** AeroDyn's UA_Mod 3 (Beddoes–Leishman, Minnema/Pierce), which the deck names: that
   model works on C_n and C_c with compressible indicial functions (circulatory lag states A1, b1, A2, b2,
   impulsive terms with T_p), a lagged separation point through T_f0 and the Kirchhoff f', leading-edge

@@ -7,7 +7,7 @@ and `FieldWind` (a rotor-plane field, `rollersim.wind.Turbulence` or a TurbSim r
 The hook is the pair ``data(t) -> (n_data, n)`` (the wind's description at the step instants, e.g. the speed,
 or a rotor-plane grid plane) and ``function(n) -> (pos[3×n], α, d0, d1) -> V[3×n]`` (the wind velocity at n
 inertial points at the fraction α of a step whose end samples are d0, d1): the compiled step
-(`rollersim.turbine.step`) evaluates it at the stations' actual positions at every stage, and the run loop
+(`rollersim.turbine.step`) evaluates it at the stations' actual positions at each step start, and the run loop
 (`rollersim.turbine.run`) takes ``data`` once per chunk on the simulation's own clock (t_settle … t_settle +
 t), which a wind callable or record sees too.
 """

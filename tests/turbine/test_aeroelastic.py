@@ -81,13 +81,13 @@ def test_step_jacobian_matches_finite_differences_of_the_step(operating):
     f, jac, _ = ae._step_and_jacobian(c)
     d = c.wind.data(np.array([0.0]))[:, 0]
     coef = ae._coef(c)
-    J = np.asarray(jac(z, d, d, 0.0, DT, c.p, coef))
+    J = np.asarray(jac(z, d, 0.0, DT, c.p, coef))
     rng = np.random.default_rng(3)
     scale = np.maximum(np.abs(z), 1e-3)
     for _ in range(3):
         v = rng.standard_normal(c.nz) * scale
         h = 1e-6  # central differences: truncation h² |F'''| ~ 1e-12, rounding 1e-16 |F|/h ~ 1e-10 of |J v|
-        fd = np.asarray(f(z + h * v, d, d, 0.0, DT, c.p, coef)) - np.asarray(f(z - h * v, d, d, 0.0, DT, c.p, coef))
+        fd = np.asarray(f(z + h * v, d, 0.0, DT, c.p, coef)) - np.asarray(f(z - h * v, d, 0.0, DT, c.p, coef))
         fd = fd.ravel() / (2 * h)
         assert np.max(np.abs(J @ v - fd)) <= 1e-6 * np.max(np.abs(fd))
 
@@ -116,6 +116,7 @@ def test_without_aerodynamics_and_control_the_structural_modes_are_linear_modes(
         # Zero pitch, held (its integral and command zero too): linear.modes' unpitched blades (M depends on it).
         z[c.nx + c.m + 1 : c.nx + c.m + 3] = 0.0
         z[c.nx + c.m + 4 : c.nx + c.m + 7] = 0.0
+        z[c.nz - c.n_history :] = 0.0  # the loads of the previous steps: none without air
         z[i12], z[i13], z[c.nq + i12], z[c.nq + i13] = psi, gear_q13 * psi, Om, gear_q13 * Om
         states.append(z)
     lin = ae.linearize_coupled(c, np.array(states), dt=DT, structure_only=True)
