@@ -40,7 +40,7 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from derive.lagrange import EquationsOfMotion, equations_of_motion, jacobi_integral
+from derive.lagrange import EquationsOfMotion, equations_of_motion, jacobi_integral, particle_energy
 from derive.spec import ModelSpec
 from rollersim.core import manifest
 
@@ -385,6 +385,50 @@ def _ldl_solve(M: ca.SX, f: ca.SX) -> ca.SX:
     return ca.vertcat(*y)
 
 
+def _particles_sx(system, leaves: dict) -> list[tuple[ca.SX, ca.SX, ca.SX, ca.SX]]:
+    """The particles' m, J (3 × n), v_a and a₀ (`derive.lagrange.particle_terms`) in SX.
+
+    From the translated position by CasADi's AD, which keeps the shared factors of the rotations that SymPy's
+    expanded derivatives repeat (`derive.lagrange.particle_terms` is the SymPy reference of the same terms).
+    """
+    q = ca.vertcat(*(leaves[s] for s in system.q))
+    qd = ca.vertcat(*(leaves[s] for s in system.qd))
+    a, ad, add = (ca.vertcat(*(leaves[tr[k]] for tr in system.prescribed)) for k in range(3))
+    t = leaves[system.t]
+    out = []
+    for particle in system.particles:
+        m, *r = translate([particle.mass, *particle.position], leaves)
+        r = ca.vertcat(*r)
+        J = ca.jacobian(r, q)
+        v_a = ca.jacobian(r, t) + (ca.jtimes(r, a, ad) if a.numel() else 0)
+        v = ca.mtimes(J, qd) + v_a
+        a0 = ca.jtimes(v, q, qd) + ca.jacobian(v, t)
+        if a.numel():
+            a0 += ca.jtimes(v, a, ad) + ca.jtimes(v, ad, add)
+        out.append((m, J, v_a, a0))
+    return out
+
+
+def _parameter_atoms(system, params: set[sp.Symbol]) -> list[sp.Expr]:
+    """The sines and cosines of parameters alone in the particles' positions (tilt, cone, …), in a fixed order."""
+    atoms = {
+        node
+        for particle in system.particles
+        for e in particle.position
+        for node in sp.preorder_traversal(e)
+        if isinstance(node, (sp.sin, sp.cos)) and node.free_symbols <= params
+    }
+    return sorted(atoms, key=sp.default_sort_key)
+
+
+def _with_particles(M: ca.SX, f: ca.SX, particles) -> tuple[ca.SX, ca.SX]:
+    """M + Σ m JᵀJ and f − Σ m Jᵀ a₀: the particles' terms in Kane's factored form (`derive.lagrange`)."""
+    for m, J, _, a0 in particles:
+        M = M + m * ca.mtimes(J.T, J)
+        f = f - m * ca.mtimes(J.T, a0)
+    return M, f
+
+
 def build_functions(spec: ModelSpec) -> list[ca.Function]:
     """The model's CasADi Functions (see module docstring), in a fixed order.
 
@@ -414,27 +458,33 @@ def build_functions(spec: ModelSpec) -> list[ca.Function]:
     for variant, system in spec.variants.items():
         suffix = f"_{variant}" if variant else ""
         eom: EquationsOfMotion = equations_of_motion(system, spec.options.get("lagrange", "chain"))
-        used = set().union(*(e.free_symbols for e in (*eom.M, *eom.f)))
+        particle_exprs = [e for pt in eom.particles for e in (pt.mass, *pt.J, *pt.v_a, *pt.a0)]
+        used = set().union(*(e.free_symbols for e in (*eom.M, *eom.f, *particle_exprs)))
         inert = {s for s in system.params if s not in vector}
         if used & inert:
             names = ", ".join(sorted(str(s) for s in used & inert))
             raise ValueError(f"{spec.name}: M or f depend on {names}, which are not in the parameter vector")
         coefs, reduced = hoist([*eom.M, *eom.f], set(system.params))
-        csyms = [sp.Symbol(f"coef_{i}", real=True) for i in range(len(coefs))]
+        n_hoisted = len(coefs)
+        atoms = _parameter_atoms(system, set(system.params))
+        coefs += atoms  # the particles' parameter-only sines and cosines, evaluated once per run as well
+        csyms = [sp.Symbol(f"coef_{i}", real=True) for i in range(n_hoisted)]
         if spec.options.get("evaluation") == "horner":
             reduced = [horner(e, frozenset(csyms)) for e in reduced]
         c = ca.SX.sym("c", len(coefs))
         coeffs = ca.Function(
             f"{spec.name}_coeffs{suffix}", [p], [ca.cse(ca.vertcat(*translate(coefs, leaves)))], ["p"], ["c"]
         )
-        Mf_c = translate(reduced, {**leaves, **dict(zip(csyms, ca.vertsplit(c), strict=True))})
-        xdot_c = ca.cse(ca.vertcat(x[n:], solve(_matrix(Mf_c[: n * n], n, n), ca.vertcat(*Mf_c[n * n :]))))
+        particles = _particles_sx(system, leaves)
+        particles_c = _particles_sx(system, {**leaves, **dict(zip(atoms, ca.vertsplit(c)[n_hoisted:], strict=True))})
+        Mf_c = translate(reduced, {**leaves, **dict(zip(csyms, ca.vertsplit(c)[:n_hoisted], strict=True))})
+        M_c, f_c = _with_particles(_matrix(Mf_c[: n * n], n, n), ca.vertcat(*Mf_c[n * n :]), particles_c)
+        xdot_c = ca.cse(ca.vertcat(x[n:], solve(M_c, f_c)))
         xdot_coeffs = ca.Function(
             f"{spec.name}_xdot_coeffs{suffix}", [x, u, t, p, c], [xdot_c], ["x", u_name, "t", "p", "c"], ["xdot"]
         )
         Mf = translate([*eom.M, *eom.f], leaves)
-        M = _matrix(Mf[: n * n], n, n)
-        f = ca.vertcat(*Mf[n * n :])
+        M, f = _with_particles(_matrix(Mf[: n * n], n, n), ca.vertcat(*Mf[n * n :]), particles)
         xdot = ca.cse(ca.vertcat(x[n:], solve(M, f)))
         functions.append(
             ca.Function(f"{spec.name}_xdot{suffix}", [x, u, t, p], [xdot], ["x", u_name, "t", "p"], ["xdot"])
@@ -445,9 +495,10 @@ def build_functions(spec: ModelSpec) -> list[ca.Function]:
         hsyms = {sp.Symbol(f"hs_{i}", real=True): h[i] for i in range(nh)}
         hsyms |= {sp.Symbol(f"hc_{i}", real=True): h[nh + i] for i in range(nh)}
         # Without harmonics the expressions are those of xdot_coeffs: reuse their translation.
-        c_leaves = {**leaves, **dict(zip(csyms, ca.vertsplit(c), strict=True))}
+        c_leaves = {**leaves, **dict(zip(csyms, ca.vertsplit(c)[:n_hoisted], strict=True))}
         Mf_h = Mf_c if not nh else translate(with_h, {**c_leaves, **hsyms})
-        xdot_h = ca.cse(ca.vertcat(x[n:], solve(_matrix(Mf_h[: n * n], n, n), ca.vertcat(*Mf_h[n * n :]))))
+        M_h, f_h = _with_particles(_matrix(Mf_h[: n * n], n, n), ca.vertcat(*Mf_h[n * n :]), particles_c)
+        xdot_h = ca.cse(ca.vertcat(x[n:], solve(M_h, f_h)))
         om_ph = translate([e for pair in pairs for e in pair], leaves)
         harm = ca.Function(
             f"{spec.name}_harmonics{suffix}",
@@ -473,7 +524,8 @@ def build_functions(spec: ModelSpec) -> list[ca.Function]:
             functions.append(ca.Function(f"{spec.name}_M", mx, [ca.cse(M)], mn, ["M"]))
             zero = dict.fromkeys(sorted(inert, key=str), 0)
             h = jacobi_integral(system, spec.options.get("lagrange", "chain"))
-            energies = [e.subs(zero) for e in (system.T, system.U, h)]
+            T_all = system.T + sum((particle_energy(system, pt)[0] for pt in eom.particles), sp.S.Zero)
+            energies = [e.subs(zero) for e in (T_all, system.U, h)]
             T, U, h = (ca.cse(e) for e in translate(energies, leaves))
             functions.append(ca.Function(f"{spec.name}_energy", mx, [T, U, h], mn, ["T", "U", "h"]))
     standard = {"x": x, "t": t, "p": p, u_name: u}

@@ -14,6 +14,16 @@ proxy and keeps the result in the form the code generators want,
 
 M is never inverted symbolically (a symbolic inverse swells the expressions by orders of magnitude); the
 first-order ODE ẋ = [q̇; M⁻¹ f] is formed numerically by the emitter.
+
+Point masses may be kept out of T (`Particle`): a particle of mass m at the inertial position r(q, t, a) (a the
+prescribed coordinates) adds ½ m |ṙ|² to T, and its terms of Lagrange's equations are taken in Kane's factored
+form (Kane & Levinson, *Dynamics: Theory and Applications*, 1985, §6.1; Lagrange's equations of
+½ m ṙ·ṙ, since ∂ṙ/∂q̇ = ∂r/∂q = J): d/dt ∂T/∂q̇ − ∂T/∂q = m Jᵀ r̈ with r̈ = J q̈ + a₀, so
+
+    M += m JᵀJ,    f −= m Jᵀ a₀,    a₀ = ∂(J q̇ + ṙ_a)/∂q · q̇ + ∂(J q̇ + ṙ_a)/∂(t, a, ȧ) · (1, ȧ, ä),
+
+ṙ_a = ∂r/∂t + Σ ∂r/∂a ȧ. J and a₀ are a few hundred terms where the expanded ½ m |ṙ|² of a point carried by
+a rotating, pitched, deflecting body is thousands (`particle_terms`); the emitter forms JᵀJ numerically.
 """
 
 from __future__ import annotations
@@ -22,6 +32,22 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import sympy as sp
+
+
+@dataclass(frozen=True)
+class Particle:
+    """A point mass whose kinetic energy ½ m |ṙ|² belongs to T but is kept factored (module docstring).
+
+    Attributes
+    ----------
+    mass : sympy.Expr
+        m (kg), in the system's parameters.
+    position : sympy.Matrix
+        r (3 × 1, m) in an inertial frame, a function of q, t and the prescribed coordinates (not of q̇).
+    """
+
+    mass: sp.Expr
+    position: sp.Matrix
 
 
 @dataclass(frozen=True)
@@ -53,6 +79,8 @@ class LagrangianSystem:
         prescribed rates and accelerations). If given, the rheonomic terms keep only their parts of order ≤ 1 in
         them, the order of Lagrange's equations of such energies (a prescribed rate times a deflection rate
         would need third-order terms of T to be complete).
+    particles : tuple of Particle
+        Point masses whose ½ m |ṙ|² adds to T, exact (not truncated), in Kane's factored form.
     """
 
     name: str
@@ -66,6 +94,7 @@ class LagrangianSystem:
     inputs: tuple[sp.Symbol, ...]
     prescribed: tuple[tuple[sp.Symbol, sp.Symbol, sp.Symbol], ...] = ()
     small: tuple[sp.Symbol, ...] = ()
+    particles: tuple[Particle, ...] = ()
 
     def __post_init__(self) -> None:
         n = len(self.q)
@@ -79,7 +108,13 @@ class LagrangianSystem:
         loose = {s for triple in self.prescribed for s in triple} - set(self.inputs)
         if loose:
             raise ValueError(f"{self.name}: prescribed {', '.join(sorted(map(str, loose)))} must be inputs")
-        for what, expr in (("T", self.T), ("U", self.U), *((f"Q[{i}]", e) for i, e in enumerate(self.Q))):
+        exprs = [("T", self.T), ("U", self.U), *((f"Q[{i}]", e) for i, e in enumerate(self.Q))]
+        for k, particle in enumerate(self.particles):
+            exprs.append((f"particles[{k}].mass", particle.mass))
+            exprs += [(f"particles[{k}].position", e) for e in particle.position]
+            if particle.position.has(*self.qd):
+                raise ValueError(f"{self.name}: particles[{k}].position must not depend on the rates q̇")
+        for what, expr in exprs:
             stray = expr.free_symbols - known
             if stray:
                 names = ", ".join(sorted(str(s) for s in stray))
@@ -97,18 +132,60 @@ class LagrangianSystem:
 
 
 @dataclass(frozen=True)
+class ParticleTerms:
+    """A particle's share of Lagrange's equations: m, the partial velocities J = ∂r/∂q (3 × n) and a₀ (3 × 1).
+
+    Its velocity is v = J q̇ + v_a (v_a the rheonomic part), its acceleration J q̈ + a₀ (module docstring).
+    """
+
+    mass: sp.Expr
+    J: sp.Matrix
+    v_a: sp.Matrix
+    a0: sp.Matrix
+
+
+@dataclass(frozen=True)
 class EquationsOfMotion:
-    """M q̈ = f, kept apart so that M is solved numerically, never inverted symbolically."""
+    """M q̈ = f, kept apart so that M is solved numerically, never inverted symbolically.
+
+    `M` and `f` are those of T, U and Q; the `particles` add m JᵀJ and −m Jᵀ a₀ (`full`).
+    """
 
     system: LagrangianSystem
     M: sp.Matrix
     f: sp.Matrix
+    particles: tuple[ParticleTerms, ...] = ()
+
+    def full(self) -> tuple[sp.Matrix, sp.Matrix]:
+        """M and f with the particles' terms, as (unexpanded) SymPy matrices."""
+        M, f = self.M, self.f
+        for pt in self.particles:
+            M = M + pt.mass * pt.J.T * pt.J
+            f = f - pt.mass * pt.J.T * pt.a0
+        return M, f
 
     @property
     def residual(self) -> sp.Matrix:
         """M q̈ − f with q̈ as symbols ``<q>_ddot``; zero on the system's trajectories."""
         qdd = sp.Matrix([sp.Symbol(f"{qi.name}_ddot", **qi.assumptions0) for qi in self.system.q])
-        return self.M * qdd - self.f
+        M, f = self.full()
+        return M * qdd - f
+
+
+def particle_terms(system: LagrangianSystem) -> tuple[ParticleTerms, ...]:
+    """J, v_a and a₀ of every particle of `system` (module docstring), by SymPy differentiation."""
+    q, qd, t = system.q, system.qd, system.t
+    out = []
+    for particle in system.particles:
+        r = particle.position
+        J = r.jacobian(q)
+        v_a = sp.diff(r, t) + sum((sp.diff(r, a) * ad for a, ad, _ in system.prescribed), sp.zeros(3, 1))
+        v = J * sp.Matrix(qd) + v_a
+        a0 = v.jacobian(q) * sp.Matrix(qd) + sp.diff(v, t)
+        for a, ad, add in system.prescribed:
+            a0 += sp.diff(v, a) * ad + sp.diff(v, ad) * add
+        out.append(ParticleTerms(particle.mass, J, v_a, a0))
+    return tuple(out)
 
 
 def equations_of_motion(system: LagrangianSystem, method: str = "chain") -> EquationsOfMotion:
@@ -125,9 +202,11 @@ def equations_of_motion(system: LagrangianSystem, method: str = "chain") -> Equa
         (`_polynomial_equations`): for the 16-DOF turbine 2 s instead of ~60 s, and M and f come out
         expanded, as `derive.emit.hoist` wants them. It needs T and U polynomial in their atoms.
     """
+    particles = particle_terms(system)
     if method == "polynomial":
         M, f = _polynomial_equations(system.T, system.U, system.q, system.qd, system.t, system.prescribed, system.small)
-        return EquationsOfMotion(system, M, sp.Matrix([Qi + fi for Qi, fi in zip(system.Q, f, strict=True)]))
+        f = sp.Matrix([Qi + fi for Qi, fi in zip(system.Q, f, strict=True)])
+        return EquationsOfMotion(system, M, f, particles)
     if method != "chain":
         raise ValueError(f"method = {method!r} is not one of 'chain', 'polynomial'")
     L = system.lagrangian
@@ -148,23 +227,33 @@ def equations_of_motion(system: LagrangianSystem, method: str = "chain") -> Equa
             for i in range(n)
         ]
     )
-    return EquationsOfMotion(system, M, f)
+    return EquationsOfMotion(system, M, f, particles)
 
 
 def jacobi_integral(system: LagrangianSystem, method: str = "chain") -> sp.Expr:
-    """The Jacobi (energy) integral h = Σ q̇ᵢ ∂L/∂q̇ᵢ − L (J).
+    """The Jacobi (energy) integral h = Σ q̇ᵢ ∂L/∂q̇ᵢ − L (J), the particles' included.
 
     Conserved along the motion when L does not depend explicitly on t and Q = 0. `method` as in
-    `equations_of_motion` (``"polynomial"``: in the ring of the energies' atoms, expanded).
+    `equations_of_motion` (``"polynomial"``: in the ring of the energies' atoms, expanded). A particle adds
+    m (J q̇)·v − ½ m v·v (`particle_energy`).
     """
+    h_particles = sum((particle_energy(system, pt)[1] for pt in particle_terms(system)), sp.S.Zero)
     if method == "polynomial":
         gens = _generators((system.T, system.U), ())
         R, *elements = sp.ring(gens, sp.QQ)
         G = dict(zip(gens, elements, strict=True))
         Lp = R(system.T) - R(system.U)
-        return sum((Lp.diff(G[r]) * G[r] for r in system.qd if r in G), -Lp).as_expr()
+        return sum((Lp.diff(G[r]) * G[r] for r in system.qd if r in G), -Lp).as_expr() + h_particles
     L = system.lagrangian
-    return sum(qdi * sp.diff(L, qdi) for qdi in system.qd) - L
+    return sum(qdi * sp.diff(L, qdi) for qdi in system.qd) - L + h_particles
+
+
+def particle_energy(system: LagrangianSystem, pt: ParticleTerms) -> tuple[sp.Expr, sp.Expr]:
+    """A particle's kinetic energy ½ m v·v and its share m (J q̇)·v − ½ m v·v of the Jacobi integral (J)."""
+    Jqd = pt.J * sp.Matrix(system.qd)
+    v = Jqd + pt.v_a
+    T = pt.mass * (v.T * v)[0] / 2
+    return T, pt.mass * (Jqd.T * v)[0] - T
 
 
 def time_derivative(

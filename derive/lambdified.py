@@ -33,7 +33,7 @@ def lambdified(spec: ModelSpec, variant: str = "") -> tuple[Callable, Callable]:
     us = [s.symbol for s in spec.inputs]
     ps = [s.symbol for s in spec.params]
     t = spec.time.symbol
-    Mx, fx = (_explicit(e.subs(inert)) for e in (eom.M, eom.f))
+    Mx, fx = (_explicit(e.subs(inert)) for e in eom.full())  # with the particles' m JᵀJ, −m Jᵀ a₀
     # M reads the prescribed coordinates from u, as the generated M(x, u, t, p) of such a model.
     m_args = (xs, us, t, ps) if system.prescribed else (xs, t, ps)
     M = sp.lambdify(m_args, Mx, modules="numpy", cse=True)

@@ -31,7 +31,8 @@ decisions ([REC] items of the notes):
   angle θ stay exact): linear structural dynamics on the exactly rotating rotor. M then depends on ψ, on the
   roller states and, in the rows of q12 (whose rate is not small), on the deflections. The span integrals of
   the truncated integrand are modal-integral parameters (`BLADE_INTEGRALS`), supplied at run time by the
-  modal analysis. For the rollers the terms of second order in the tower top are dropped (see `energies`).
+  modal analysis. The rollers' kinetic energy is exact, as point masses in Kane's factored form
+  (`roller_particles`, `derive.lagrange.Particle`).
 * The station kinematics (`station_functions`) are exact in the same position: they project the BEM loads
   onto every DOF by virtual work.
 * The blade modes are ElastoDyn's: flap and edge shapes along the section's principal axes, turned from the
@@ -53,7 +54,7 @@ from functools import cache
 import sympy as sp
 from sympy.core.function import ArgumentIndexError
 
-from derive.lagrange import LagrangianSystem
+from derive.lagrange import LagrangianSystem, Particle
 from derive.spec import ExtraFunction, ModelSpec, Quantity
 
 SOURCE = "derive/turbine.py"
@@ -385,7 +386,7 @@ class _Series:
         return self.gen[_CC], self.gen[_SC]
 
     def first_order_in_tower(self, e):
-        """Drop the terms of second order in the tower-top DOFs (used for the rollers, see `energies`)."""
+        """Drop the terms of second order in the tower-top DOFs (used for the TMDs, see `tmd_energies`)."""
         idx = [self.pos[s] for s in _TOWER]
         return self._filter(e, lambda m: sum(m[i] for i in idx) < 2)
 
@@ -574,14 +575,10 @@ def energies(with_roller: bool) -> tuple[sp.Expr, sp.Expr]:
     """Kinetic and potential energy T, U of the turbine (J), truncated at second order (module docstring).
 
     T (notes §3): blades ½∫μ|ṙ|², tower Ritz mass, tower-top point mass, nacelle (translation and rotation),
-    hub mass at the apex and its spin inertia, generator spin inertia (HSS parallel to the shaft); with rollers,
-    ½ me |V|² of each roller (eqs. 8, 12). U: blade bending, tower-top stiffness, drivetrain torsion (notes
-    §4.4), gravity of blades, nacelle, hub and rollers (physical mass m, eq. 14).
-
-    The rollers' terms of second order in the tower-top DOFs are dropped: they are the rollers' share of the
-    tower-top mass and gyroscopic matrices, me/(rotor–nacelle mass) ≲ 3e-4 of those, and they would double
-    the size of T. The first-order terms, which carry the hub motion into the roller and its reaction back
-    onto the tower, stay.
+    hub mass at the apex and its spin inertia, generator spin inertia (HSS parallel to the shaft). U: blade
+    bending, tower-top stiffness, drivetrain torsion (notes §4.4), gravity of blades, nacelle, hub and rollers
+    (physical mass m, eq. 14). The rollers' ½ me |V|² (eqs. 8, 12) is not in T: it is exact, in Kane's
+    factored form (`roller_particles`).
     """
     A = _Series()
     G = A.sym
@@ -595,18 +592,10 @@ def energies(with_roller: bool) -> tuple[sp.Expr, sp.Expr]:
         T += A.span_integral(_dot(A, v, v), j) * A.half
         U += G(g) * A.span_integral(kin.height(_add(kin.rho_H, _mv(R_CN, p))), j)
         U += (G(kf) * G(QF[j]) ** 2 + G(ke) * G(QE[j]) ** 2) * A.half
-        if with_roller:
-            qf, qf_d = A.small(QF[j]), A.small(RATE[QF[j]])
-            qe, qe_d = G(QE[j]), G(RATE[QE[j]])  # exact in q_e and θ, as the 2-DOF model (eq. 11)
-            sb, cb = G(_SB[j]), G(_CB[j])
-            beta_d = G(b) * qe_d + G(RATE[THETA[j]])
-            # The track is fixed in the blade at x0: it turns with pitch + tw0 (placeholders of its cos, sin).
-            local = [G(af) * qf, -(G(a) * qe + G(Re) * sb), G(x0) + G(Re) * cb]
-            local_dot = [G(af) * qf_d, -(G(a) * qe_d + G(Re) * cb * beta_d), -G(Re) * sb * beta_d]
-            rate = A.small(PITCH_RATE[j])
-            p_r, p_r_dot = _turned_point(G(_CPI[j]), G(_SPI[j]), rate, local, local_dot, A.zero)
-            v_r = kin.rotor_velocity(R_CN, p_r, p_r_dot)
-            T += G(me) * A.first_order_in_tower(_dot(A, v_r, v_r)) * A.half
+        if with_roller:  # the roller's weight (eq. 14); its kinetic energy is a particle (`roller_particles`)
+            qf, qe = A.small(QF[j]), G(QE[j])  # exact in q_e and θ, as the 2-DOF model (eq. 11)
+            local = [G(af) * qf, -(G(a) * qe + G(Re) * G(_SB[j])), G(x0) + G(Re) * G(_CB[j])]
+            p_r = _turn(G(_CPI[j]), G(_SPI[j]), local)  # the track turns with pitch + tw0
             U += G(m) * G(g) * kin.height(_add(kin.rho_H, _mv(R_CN, p_r)))
     # Tower top (notes §4.3): the same 2×2 Ritz form in both planes, q9 and q10 being the bending slopes.
     for pl, (u, th) in (("fa", (q7, q10)), ("ss", (q8, q9))):
@@ -689,9 +678,9 @@ def tmd_energies() -> tuple[sp.Expr, sp.Expr]:
     """T, U of ``turbine16_tmd`` (J): turbine13's and a linear TMD's in each blade (`_tmd_point`).
 
     T adds ½ m |v|² of each mass (a point mass, no rotary inertia), U its weight m g h and the spring ½ kt z².
-    As for the rollers (`energies`), the masses' terms of second order in the tower-top DOFs are dropped (their
-    share of the tower-top mass and gyroscopic matrices, m/(rotor–nacelle mass) ≲ 1e-4); the first-order ones
-    carry the hub motion into the TMD and its reaction onto the tower.
+    The masses' terms of second order in the tower-top DOFs are dropped (their share of the tower-top mass
+    and gyroscopic matrices, m/(rotor–nacelle mass) ≲ 1e-4); the first-order ones carry the hub motion into
+    the TMD and its reaction onto the tower.
     """
     T13, U13 = energies(False)
     A = _TmdSeries()
@@ -754,6 +743,27 @@ def generalised_forces(
     return tuple(Q[s] for s in coords), (*u_Q.values(), Tg, *PITCH, *PITCH_RATE, *PITCH_ACC)
 
 
+def roller_particles() -> tuple[Particle, ...]:
+    """The rollers as point masses me (eq. 8: the rolling inertia in the equivalent mass) at their exact positions.
+
+    The roller of blade j sits on its track at (a_f q_f, −(a q_e + Re sin β), x0 + Re cos β) in the section's
+    axes at x0, β = b q_e + θ (eqs. 11-12), turned by pitch + tw0 (fixed in the blade), carried by the coned
+    blade frame, the nacelle and the tower top (`_Kinematics`, exact). Its ½ me |ṙ|² is exact in every DOF
+    (`derive.lagrange.Particle`): the expanded energy had to drop its second order in the tower top and
+    took three quarters of turbine16's M and f.
+    """
+    kin = _Kinematics(_Exact())
+    out = []
+    for j in range(N_BLADES):
+        R_CN = kin.azimuth_frame(sp.cos(PSI[j]), sp.sin(PSI[j]))
+        beta = b * QE[j] + THETA[j]
+        local = [af * QF[j], -(a * QE[j] + Re * sp.sin(beta)), x0 + Re * sp.cos(beta)]
+        c, s = sp.cos(PITCH[j]), sp.sin(PITCH[j])  # cos, sin of pitch + tw0, expanded (tw0 is a parameter)
+        p_r = _turn(c * sp.cos(tw0) - s * sp.sin(tw0), s * sp.cos(tw0) + c * sp.sin(tw0), local)
+        out.append(Particle(me, sp.Matrix(_add(kin.r_T, _mv(kin.R_N, _add(kin.rho_H, _mv(R_CN, p_r)))))))
+    return tuple(out)
+
+
 def turbine_system(with_roller: bool, smooth: bool = False, tmd: bool = False) -> LagrangianSystem:
     """The Lagrangian system of ``turbine16`` (with_roller), ``turbine16_tmd`` (tmd) or ``turbine13``."""
     T, U = tmd_energies() if tmd else energies(with_roller)
@@ -772,6 +782,7 @@ def turbine_system(with_roller: bool, smooth: bool = False, tmd: bool = False) -
         inputs=inputs,
         prescribed=tuple(zip(PITCH, PITCH_RATE, PITCH_ACC, strict=True)),
         small=(*small, *(RATE[s] for s in small), *PITCH_RATE, *PITCH_ACC),
+        particles=roller_particles() if with_roller and not tmd else (),
     )
 
 
