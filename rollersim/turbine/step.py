@@ -193,7 +193,7 @@ def _wind_fn(c: Coupled, n: int) -> ca.Function:
 
 @functools.cache
 def _relative_inflow_fn(c: Coupled) -> ca.Function:
-    """``inflow(pos[3×m], alpha, d0, d1, En, Et, vn, vt[, g]) -> (wn, wt)``: wn = V·e_n − v_n, wt = v_t − V·e_t.
+    """``inflow(pos[3×m], d, En, Et, vn, vt[, g]) -> (wn, wt)``: wn = V·e_n − v_n, wt = v_t − V·e_t.
 
     V is the wind at the stations' positions, with the tower factors g when the tower is on (`_apply_tower`).
     An SX wind (`UniformWind`) is inlined into straight-line SX, so that its zero components drop out of the
@@ -203,14 +203,14 @@ def _relative_inflow_fn(c: Coupled) -> ca.Function:
     X = ca.SX if wind.is_a("SXFunction") else ca.MX
     m, nd = c.m, c.wind.n_data
     pos, En, Et = (X.sym(n, 3, m) for n in ("pos", "En", "Et"))
-    alpha, d0, d1 = X.sym("alpha"), X.sym("d0", nd), X.sym("d1", nd)
+    d = X.sym("d", nd)
     vn, vt = X.sym("vn", m), X.sym("vt", m)
     g = [X.sym("g", 2, m)] if c.aero_options.tower_influence else []
-    V = wind(pos, alpha, d0, d1)
+    V = wind(pos, d)
     V = _apply_tower(V, g[0]) if g else V
     wn = ca.sum1(V * En).T - vn
     wt = vt - ca.sum1(V * Et).T
-    return ca.Function("turbine_relative_inflow", [pos, alpha, d0, d1, En, Et, vn, vt, *g], [wn, wt])
+    return ca.Function("turbine_relative_inflow", [pos, d, En, Et, vn, vt, *g], [wn, wt])
 
 
 @functools.cache
@@ -227,7 +227,7 @@ def _virtual_work_fn(c: Coupled) -> ca.Function:
     return ca.Function("turbine_virtual_work", [JnB, JtB, pn, pt, p], [ca.cse(Q)])
 
 
-def _aero(c: Coupled, g, kin, alpha, d0, d1, pitch, un, ut, fs, p, dynamic_stall: bool):
+def _aero(c: Coupled, g, kin, d, pitch, un, ut, fs, p, dynamic_stall: bool):
     """BEM loads at the stations and their generalised forces (MX), README 'Aerodynamics'.
 
     The relative inflow of the interface (turbine_interface.md): wn = V·e_n − v_n, wt = v_t − V·e_t, with V
@@ -235,13 +235,13 @@ def _aero(c: Coupled, g, kin, alpha, d0, d1, pitch, un, ut, fs, p, dynamic_stall
     induced velocities (`_induced`), fs the dynamic-stall state (`unsteady.loads_function`).
     """
     vn, vt, pos, En, Et, JnB, JtB = kin
-    wn, wt = _relative_inflow_fn(c)(pos, alpha, d0, d1, En, Et, vn, vt, *([] if g is None else [g]))
+    wn, wt = _relative_inflow_fn(c)(pos, d, En, Et, vn, vt, *([] if g is None else [g]))
     pn, pt, al, W, fst = _loads_fn(c, dynamic_stall)(un, ut, wn, wt, pitch, fs)
     Q = _virtual_work_fn(c)(JnB, JtB, pn, pt, p)
     return {"Q": Q, "pn": pn, "pt": pt, "pos": pos, "En": En, "Et": Et, "alpha": al, "W": W, "fst": fst}
 
 
-def _inflow(c: Coupled, g, kin, d0, Omega, p):
+def _inflow(c: Coupled, g, kin, d, Omega, p):
     """The inflow (vx0, vy0) of the induction update at the step start (`rollersim.turbine.unsteady`).
 
     ``"frozen"``: vx0 = V·e_n (wind at the step start), vy0 = Ω r cos(cone) (rigid rotation).
@@ -250,8 +250,8 @@ def _inflow(c: Coupled, g, kin, d0, Omega, p):
     """
     vn, vt, pos, En, Et, _, _ = kin
     if c.aero_options.induction == "quasi-steady":
-        return _relative_inflow_fn(c)(pos, 0, d0, d0, En, Et, vn, vt, *([] if g is None else [g]))
-    V = _wind_fn(c, c.m)(pos, 0, d0, d0)
+        return _relative_inflow_fn(c)(pos, d, En, Et, vn, vt, *([] if g is None else [g]))
+    V = _wind_fn(c, c.m)(pos, d)
     V = V if g is None else _apply_tower(V, g)
     vx0 = ca.sum1(V * En).T
     vy0 = Omega * ca.cos(p[c.pidx("cone")]) * ca.DM(c.stations[1])
@@ -295,7 +295,7 @@ def _loads_function(c: Coupled, dynamic_stall: bool) -> ca.Function:
     pitch, p = ca.MX.sym("pitch", 3), ca.MX.sym("p", len(c.p))
     ind = _stage_args(c, dynamic_stall)
     fs = ind[2] if dynamic_stall else 0
-    aero = _aero(c, _tower(c, x, kin, p), kin, 0, d, d, pitch, ind[0], ind[1], fs, p, dynamic_stall)
+    aero = _aero(c, _tower(c, x, kin, p), kin, d, pitch, ind[0], ind[1], fs, p, dynamic_stall)
     stray = set(aero["Q"].sparsity().row()) - set(c.loaded)
     if stray:  # a load on a DOF that `Coupled.loaded` leaves out would be lost by the load history
         names = sorted(c.model.state_names[i] for i in stray)
@@ -486,7 +486,7 @@ def observe_function(c: Coupled, xdot: ca.Function | None = None) -> ca.Function
     a, ap = _induction_factors_fn(c.bem)(phi0, vx0, vy0, pitch)
     un, ut = _induced(c, a, ap, vx0, vy0, dbemt_v)
     ds = c.aero_options.dynamic_stall
-    aero = _aero(c, g, kin, 0, d, d, pitch, un, ut, fs if ds else 0, p, ds)
+    aero = _aero(c, g, kin, d, pitch, un, ut, fs if ds else 0, p, ds)
     Q = aero["Q"]
     xd = _structure(c, xdot)(x, ca.vertcat(Q, Tg, _pitch_inputs(pitch, pitch_rate)), t, pm, coef)
     w = ca.DM(np.tile(c.bem.weights, 3))
@@ -516,7 +516,7 @@ def observe_function(c: Coupled, xdot: ca.Function | None = None) -> ca.Function
     alpha = generator_rate_coefficient(c.model) * N
     twist = x[iq12] - (alpha * x[iq12] + x[iq13]) / N
     twist_rate = x[nq + iq12] - wg / N
-    hub_wind = _wind_fn(c, 1)(H, 0, d, d)[0]
+    hub_wind = _wind_fn(c, 1)(H, d)[0]
     tower = ca.vertcat(*(x[c.names[f"q{k}"]] for k in range(7, 12)))
     blade_pitch, blade_pitch_rate = ca.vertcat(pitch, pitch_rate), ca.vertcat(pitch_rate, ca.MX.zeros(3))
     root_c, root_b, tower_base, tip_c, tip_b = section_loads.load_function(c)(
@@ -594,8 +594,8 @@ def static_functions(c: Coupled):
     ds = c.aero_options.dynamic_stall
     # The aerodynamic states at their quasi-steady values: DBEMT's v = (a vx0, a' vy0), f_s = f_s^st(α); the
     # loads of a steady past, the same at the last two step starts.
-    fst = _aero(c, g, kin, 0, d, d, pitch, a * vx0, ap * vy0, 0, p, ds)["fst"]
-    Q = _aero(c, g, kin, 0, d, d, pitch, a * vx0, ap * vy0, fst, p, ds)["Q"]
+    fst = _aero(c, g, kin, d, pitch, a * vx0, ap * vy0, 0, p, ds)["fst"]
+    Q = _aero(c, g, kin, d, pitch, a * vx0, ap * vy0, fst, p, ds)["Q"]
     Q_loaded = ca.densify(Q)[list(c.loaded)]
     frozen = ca.Function("frozen", [x, rest, t, d, dt, p], [a * vx0, ap * vy0, fst, Tg, Q_loaded, phi_next])
     un_f, ut_f, fs_f, Tg_f = (ca.MX.sym(s, n) for s, n in (("un", c.m), ("ut", c.m), ("fs", c.m), ("Tg", 1)))

@@ -5,9 +5,9 @@ and `FieldWind` (a rotor-plane field, `rollersim.wind.Turbulence` or a TurbSim r
 `as_wind` makes one from whatever a caller passes as ``wind``.
 
 The hook is the pair ``data(t) -> (n_data, n)`` (the wind's description at the step instants, e.g. the speed,
-or a rotor-plane grid plane) and ``function(n) -> (pos[3×n], α, d0, d1) -> V[3×n]`` (the wind velocity at n
-inertial points at the fraction α of a step whose end samples are d0, d1): the compiled step
-(`rollersim.turbine.step`) evaluates it at the stations' actual positions at each step start, and the run loop
+or a rotor-plane grid plane) and ``function(n) -> (pos[3×n], d) -> V[3×n]`` (the wind velocity at n
+inertial points at an instant whose sample is d): the compiled step (`rollersim.turbine.step`) evaluates it
+at the stations' actual positions at each step start, and the run loop
 (`rollersim.turbine.run`) takes ``data`` once per chunk on the simulation's own clock (t_settle … t_settle +
 t), which a wind callable or record sees too.
 """
@@ -105,11 +105,10 @@ class UniformWind:
         return V[None, :].copy()
 
     def function(self, n: int) -> ca.Function:
-        """``wind(pos[3×n], alpha, d0, d1) -> V[3×n]``: (1 − α) d0 + α d1 along X1 at every point."""
-        pos, alpha, d0, d1 = ca.SX.sym("pos", 3, n), ca.SX.sym("alpha"), ca.SX.sym("d0"), ca.SX.sym("d1")
-        u = (1 - alpha) * d0 + alpha * d1
-        V = ca.vertcat(ca.repmat(u, 1, n), ca.SX.zeros(2, n))
-        return ca.Function("wind_uniform", [pos, alpha, d0, d1], [V], ["pos", "alpha", "d0", "d1"], ["V"])
+        """``wind(pos[3×n], d) -> V[3×n]``: the speed d along X1 at every point."""
+        pos, d = ca.SX.sym("pos", 3, n), ca.SX.sym("d")
+        V = ca.vertcat(ca.repmat(d, 1, n), ca.SX.zeros(2, n))
+        return ca.Function("wind_uniform", [pos, d], [V], ["pos", "d"], ["V"])
 
 
 class ShearWind:
@@ -149,11 +148,10 @@ class ShearWind:
         return np.full((1, np.asarray(t).size), self.V_ref)
 
     def function(self, n: int) -> ca.Function:
-        """``wind(pos[3×n], alpha, d0, d1) -> V[3×n]``: V_ref (z / z_ref)^α along X1 (eq. 4)."""
-        pos, alpha, d0, d1 = ca.SX.sym("pos", 3, n), ca.SX.sym("alpha"), ca.SX.sym("d0"), ca.SX.sym("d1")
-        u = ((1 - alpha) * d0 + alpha * d1) * (pos[2, :] / self.z_ref) ** self.shear
-        V = ca.vertcat(u, ca.SX.zeros(2, n))
-        return ca.Function("wind_shear", [pos, alpha, d0, d1], [V], ["pos", "alpha", "d0", "d1"], ["V"])
+        """``wind(pos[3×n], d) -> V[3×n]``: d (z / z_ref)^α along X1 (eq. 4), d the reference speed."""
+        pos, d = ca.SX.sym("pos", 3, n), ca.SX.sym("d")
+        V = ca.vertcat(d * (pos[2, :] / self.z_ref) ** self.shear, ca.SX.zeros(2, n))
+        return ca.Function("wind_shear", [pos, d], [V], ["pos", "d"], ["V"])
 
 
 #: Room the blade stations' motion needs beyond the rotor radius in a wind grid (m): the in-plane tip
@@ -178,7 +176,7 @@ class FieldWind:
     The sources: `rollersim.wind.Turbulence` (u only), `rollersim.wind.IECTurbulence` or a TurbSim record
     (`rollersim.wind.turbsim.read_bts`: u, v, w). The step's wind data are the grid planes at the step
     instants (linear in time between the field's planes, `rollersim.wind.FieldStream`); the stations take
-    bilinear values at their actual positions (`rollersim.wind.casadi_wind`), linear in time within the step.
+    bilinear values at their actual positions (`rollersim.wind.casadi_plane_wind`) in the step start's plane.
     A source with ``vector_blocks`` gives u, v, w (along X1, X2, X3: TurbSim's x downwind, y lateral, z up);
     otherwise v and w are zero. A source with ``time_offset`` (s) is read that much later than the run's
     clock: InflowWind's shift of a non-periodic TurbSim file by half its grid width over the mean speed (the
@@ -250,15 +248,14 @@ class FieldWind:
         return self._stream.blended(t + self.offset).T.reshape(self.n_data, t.size)
 
     def function(self, n: int) -> ca.Function:
-        """``wind(pos[3×n], alpha, d0, d1) -> V[3×n]`` by bilinear interpolation in the planes."""
-        from rollersim.wind.sampling import casadi_wind  # noqa: PLC0415
+        """``wind(pos[3×n], d) -> V[3×n]`` by bilinear interpolation in the plane d."""
+        from rollersim.wind.sampling import casadi_plane_wind  # noqa: PLC0415
 
-        point = casadi_wind(self.grid, components=self.components).map(n, [False, True, True, True], [False])
-        pos, alpha = ca.MX.sym("pos", 3, n), ca.MX.sym("alpha")
-        d0, d1 = ca.MX.sym("d0", self.n_data), ca.MX.sym("d1", self.n_data)
-        u = point(pos, alpha, d0, d1)
+        point = casadi_plane_wind(self.grid, components=self.components).map(n, [False, True], [False])
+        pos, d = ca.MX.sym("pos", 3, n), ca.MX.sym("d", self.n_data)
+        u = point(pos, d)
         V = u if self.components == 3 else ca.vertcat(u, ca.MX.zeros(2, n))
-        return ca.Function("wind_field", [pos, alpha, d0, d1], [V], ["pos", "alpha", "d0", "d1"], ["V"])
+        return ca.Function("wind_field", [pos, d], [V], ["pos", "d"], ["V"])
 
 
 def as_wind(wind) -> UniformWind | ShearWind | FieldWind:

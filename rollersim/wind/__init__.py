@@ -4,6 +4,7 @@ from rollersim.wind.iec import IECTurbulence
 from rollersim.wind.sampling import (
     FieldStream,
     blade_positions,
+    casadi_plane_wind,
     casadi_rotor_wind,
     casadi_wind,
     rotor_wind,
@@ -17,6 +18,7 @@ __all__ = [
     "IECTurbulence",
     "Turbulence",
     "blade_positions",
+    "casadi_plane_wind",
     "casadi_rotor_wind",
     "casadi_wind",
     "lateral_correlation",

@@ -13,8 +13,9 @@ Three forms, for the three ways a time loop can use them:
 * `rotor_wind`: the wind at every blade station for a prescribed azimuth history, precomputed as an array
   (n_steps × n_blades × n_stations), e.g. at constant rotor speed.
 * `casadi_wind` / `casadi_rotor_wind`: CasADi Functions that interpolate at positions computed from the
-  state (the azimuth follows the rotor speed, which varies), given the two bracketing planes as inputs.
-  Linear CasADi interpolants with the grid values as a parameter; they code-generate to C.
+  state (the azimuth follows the rotor speed, which varies), given the two bracketing planes as inputs;
+  `casadi_plane_wind` in one plane (the coupled turbine's step start). Linear CasADi interpolants with the
+  grid values as a parameter; they code-generate to C.
 
 Blade j (j = 0, 1, 2) of a rotor at azimuth ψ (ψ = 0 blade 1 up, rotation about +X1, the downwind axis) is at
 ψ_j = ψ + 2π j / n_blades, and its point at radius r at y = y_hub − r sin ψ_j, z = z_hub + r cos ψ_j
@@ -292,18 +293,33 @@ def casadi_wind(grid: Grid, name: str = "wind_u", components: int = 1) -> ca.Fun
         `FieldStream.casadi_args` gives them); output ``u`` (m/s). Map it over stations with ``.map(n)``.
         Outside the grid the interpolant extrapolates linearly: keep the grid larger than the rotor.
     """
-    if components not in (1, 3):
-        raise InputError(f"components = {components!r}; allowed: 1, 3")
-    # CasADi's layout of several outputs: the output index fastest, then y, then z.
-    interp = ca.interpolant(f"{name}_plane", "linear", [grid.y, grid.z], components)
+    plane = casadi_plane_wind(grid, f"{name}_plane", components)
     pos = ca.MX.sym("pos", 3)
     alpha = ca.MX.sym("alpha")
     p0 = ca.MX.sym("P0", grid.n_points * components)
     p1 = ca.MX.sym("P1", grid.n_points * components)
-    yz = ca.vertcat(pos[1], pos[2])
     # Two lookups rather than one on the blended plane: blending costs ny·nz operations per point.
-    u = (1 - alpha) * interp(yz, p0) + alpha * interp(yz, p1)
+    u = (1 - alpha) * plane(pos, p0) + alpha * plane(pos, p1)
     return ca.Function(name, [pos, alpha, p0, p1], [u], ["pos", "alpha", "P0", "P1"], ["u"])
+
+
+def casadi_plane_wind(grid: Grid, name: str = "wind_plane", components: int = 1) -> ca.Function:
+    """A CasADi Function (pos, P) → u: the wind (m/s) at one point of the plane P (`casadi_wind` at α = 0).
+
+    The grid is uniform, so the interpolant finds a point's cell by its index, (y − y0)/dy, instead of a
+    binary search (CasADi's ``lookup_mode`` "linear"; the same cell, up to rounding on a cell's edge, where
+    both neighbours give the same value).
+    """
+    if components not in (1, 3):
+        raise InputError(f"components = {components!r}; allowed: 1, 3")
+    # CasADi's layout of several outputs: the output index fastest, then y, then z.
+    interp = ca.interpolant(
+        f"{name}_grid", "linear", [grid.y, grid.z], components, {"lookup_mode": ["linear", "linear"]}
+    )
+    pos = ca.MX.sym("pos", 3)
+    P = ca.MX.sym("P", grid.n_points * components)
+    u = interp(ca.vertcat(pos[1], pos[2]), P)
+    return ca.Function(name, [pos, P], [u], ["pos", "P"], ["u"])
 
 
 def casadi_rotor_wind(

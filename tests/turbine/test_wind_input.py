@@ -26,7 +26,7 @@ def test_shear_wind_at_known_heights():
     # IEC 61400-1 Ed. 3 eq. 4: V(z) = V_ref (z / z_ref)^α, along X1 only; the trim speed is the hub's.
     w = ShearWind(12.0, 0.2, 90.0, z_hub=100.0)
     z = np.array([30.0, 90.0, 153.0])
-    V = np.asarray(w.function(3)(np.vstack([np.zeros(3), np.zeros(3), z]), 0.5, 12.0, 12.0))
+    V = np.asarray(w.function(3)(np.vstack([np.zeros(3), np.zeros(3), z]), 12.0))
     np.testing.assert_allclose(V[0], 12.0 * (z / 90.0) ** 0.2, rtol=1e-14)
     np.testing.assert_array_equal(V[1:], 0.0)
     assert w.mean == pytest.approx(12.0 * (100 / 90) ** 0.2, rel=1e-14)
@@ -40,13 +40,16 @@ def test_three_component_field_is_interpolated_at_the_stations():
     x = fld.generate().astype(float)
     wind = FieldWind(fld)
     assert wind.n_data == 3 * 25
-    t, pts = 1.2, np.array([[0.0, 0.0, 0.0], [0.0, -20.0, 50.0], [0.0, 47.0, 140.0]]).T
-    d = wind.data(np.array([1.0, 1.5]))
-    V = np.asarray(wind.function(3)(pts, (t - 1.0) / 0.5, d[:, 0], d[:, 1]))
+    # The last point lies on grid lines (y = −32.5 m, z = 90 m): the interpolant's index lookup (uniform grid)
+    # may take either neighbouring cell there, which give the same value.
+    t = 1.2
+    pts = np.array([[0.0, 0.0, 0.0], [0.0, -20.0, 50.0], [0.0, 47.0, 140.0], [0.0, -32.5, 90.0]]).T
+    d = wind.data(np.array([t]))  # the plane at t, linear in time between the field's planes
+    V = np.asarray(wind.function(4)(pts, d[:, 0]))
     # Trilinear (bilinear in y, z; linear in t) in the planes of u, v, w, by hand.
     iy = (pts[1] + 65.0) / 32.5
     iz = (pts[2] - 25.0) / 32.5
-    for j in range(3):
+    for j in range(4):
         y0, z0 = int(iy[j]), int(iz[j])
         ay, az = iy[j] - y0, iz[j] - z0
         plane = x[2] + (t - 1.0) / 0.5 * (x[3] - x[2])  # planes at 1.0 and 1.5 s
