@@ -116,6 +116,7 @@ class FieldStream:
         self._blocks = source.blocks(block)
         self._start = 0
         self._win = None
+        self._flat = None
 
     @property
     def t_end(self) -> float:
@@ -141,6 +142,14 @@ class FieldStream:
             keep = u[:0] if self._win is None else self._win[-1:]
             self._start = start - len(keep)
             self._win = np.concatenate([keep, u])
+            self._flat = None
+
+    def _flat_window(self) -> np.ndarray:
+        """The window's planes flattened column-major (components fastest, then y, then z), one row a plane."""
+        if self._flat is None:
+            axes = tuple(range(self._win.ndim - 1, 0, -1))
+            self._flat = np.ascontiguousarray(self._win.transpose(0, *axes).reshape(len(self._win), -1))
+        return self._flat
 
     def planes(self, t: float) -> tuple[float, np.ndarray, np.ndarray]:
         """(α, P0, P1): the planes (ny, nz) (m/s) bracketing `t` (s) and the weight α ∈ [0, 1] of P1.
@@ -171,9 +180,7 @@ class FieldStream:
         while done < t.size:
             n, _ = self._bracket(float(t[done]))
             self._window(n)
-            # Column-major planes (components fastest, then y, then z), all the window's at once.
-            axes = tuple(range(self._win.ndim - 1, 0, -1))
-            flat = self._win.transpose(0, *axes).reshape(len(self._win), -1)
+            flat = self._flat_window()  # flattened once per window, not per call
             if out is None:
                 out = np.empty((t.size, flat.shape[1]))
             s = t[done:] / self.dt
@@ -182,7 +189,10 @@ class FieldStream:
             stop = done + int(np.searchsorted(idx, self._start + len(self._win) - 2, side="right"))
             i = idx[: stop - done] - self._start
             a = (s[: stop - done] - idx[: stop - done])[:, None]
-            out[done:stop] = (1 - a) * flat[i] + a * flat[i + 1]
+            # (1 − α) P0 + α P1, in place: the same operations in the same order, without four temporaries.
+            part = out[done:stop]
+            np.multiply(flat[i], 1 - a, out=part)
+            part += a * flat[i + 1]
             done = stop
         return np.empty((0, 0)) if out is None else out
 
