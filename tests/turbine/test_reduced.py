@@ -28,6 +28,22 @@ LIN = {} if FULL else {"n_azimuth": 2, "t_settle": 5.0}
 EDGE_TOLERANCE = 0.05 if FULL else 0.15
 
 
+@pytest.mark.parametrize("case", CASES, ids=lambda c: f"seed{c['seed']}-{c['t']:g}s")
+def test_the_consistent_model_reproduces_turbine13s_edgewise_motion_of_blade_1(case):
+    # Issue 17, point 1: the reduced model's blade without a damper on the record's f_exc, from blade 1's state
+    # at the record's start, against turbine13's q_e,1 of the same run (`reduced.reproduction`): the σ ratio in
+    # the edgewise band within EDGE_TOLERANCE (above), and in the 1P band within 5 %: that band is the blade's
+    # gravity swing, which the excitation carries whole (1.000 on every 600-s seed, measured).
+    spec = wl.LoadSpec(V0=15.0, I=0.1, seed=case["seed"], t=case["t"])
+    with xr.open_dataset(wl.cached_loads(spec), engine="scipy", decode_times=False) as opened:
+        ds = opened.load()
+    inputs = rd.reduced_inputs(ds, model="consistent", **LIN)
+    ratios = rd.reproduction(ds, inputs)
+    print(f"seed {case['seed']}, {case['t']:g} s: reduced over turbine13", {k: round(v, 3) for k, v in ratios.items()})
+    assert abs(ratios["edge"] - 1) <= EDGE_TOLERANCE, ratios
+    assert abs(ratios["1P"] - 1) <= 0.05, ratios
+
+
 @pytest.fixture
 def edge(monkeypatch):
     """A fixed coupled mode (the 15-m/s linearisation's figures) instead of the linearisation: f0 paths only."""
