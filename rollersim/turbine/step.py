@@ -227,30 +227,40 @@ def _virtual_work_fn(c: Coupled) -> ca.Function:
     return ca.Function("turbine_virtual_work", [JnB, JtB, pn, pt, p], [ca.cse(Q)])
 
 
-def _aero(c: Coupled, g, kin, d, pitch, un, ut, fs, p, dynamic_stall: bool):
+def _relative(c: Coupled, g, kin, d):
+    """(wn, wt): the relative inflow at the stations of `kin` in the wind sample d, with the tower factors g.
+
+    Computed once a step and shared by the induction update and the loads: a field's interpolation at the
+    51 stations is a sizeable part of a step.
+    """
+    vn, vt, pos, En, Et = kin[:5]
+    return _relative_inflow_fn(c)(pos, d, En, Et, vn, vt, *([] if g is None else [g]))
+
+
+def _aero(c: Coupled, w, kin, pitch, un, ut, fs, p, dynamic_stall: bool):
     """BEM loads at the stations and their generalised forces (MX), README 'Aerodynamics'.
 
-    The relative inflow of the interface (turbine_interface.md): wn = V·e_n − v_n, wt = v_t − V·e_t, with V
-    the wind at the stations' actual positions and g the tower factors (None without the tower); un, ut the
-    induced velocities (`_induced`), fs the dynamic-stall state (`unsteady.loads_function`).
+    w = (wn, wt), the relative inflow of the interface (turbine_interface.md, `_relative`): wn = V·e_n − v_n,
+    wt = v_t − V·e_t, with V the wind at the stations' actual positions; un, ut the induced velocities
+    (`_induced`), fs the dynamic-stall state (`unsteady.loads_function`).
     """
-    vn, vt, pos, En, Et, JnB, JtB = kin
-    wn, wt = _relative_inflow_fn(c)(pos, d, En, Et, vn, vt, *([] if g is None else [g]))
+    _, _, pos, En, Et, JnB, JtB = kin
+    wn, wt = w
     pn, pt, al, W, fst = _loads_fn(c, dynamic_stall)(un, ut, wn, wt, pitch, fs)
     Q = _virtual_work_fn(c)(JnB, JtB, pn, pt, p)
     return {"Q": Q, "pn": pn, "pt": pt, "pos": pos, "En": En, "Et": Et, "alpha": al, "W": W, "fst": fst}
 
 
-def _inflow(c: Coupled, g, kin, d, Omega, p):
+def _inflow(c: Coupled, g, kin, d, Omega, p, w):
     """The inflow (vx0, vy0) of the induction update at the step start (`rollersim.turbine.unsteady`).
 
     ``"frozen"``: vx0 = V·e_n (wind at the step start), vy0 = Ω r cos(cone) (rigid rotation).
     ``"quasi-steady"`` (AeroDyn's BEMT): the relative inflow with the structural velocities, vx0 = V·e_n − v_n,
-    vy0 = v_t − V·e_t.
+    vy0 = v_t − V·e_t: w, the loads' relative inflow (`_relative`).
     """
-    vn, vt, pos, En, Et, _, _ = kin
+    _, _, pos, En, _, _, _ = kin
     if c.aero_options.induction == "quasi-steady":
-        return _relative_inflow_fn(c)(pos, d, En, Et, vn, vt, *([] if g is None else [g]))
+        return w
     V = _wind_fn(c, c.m)(pos, d)
     V = V if g is None else _apply_tower(V, g)
     vx0 = ca.sum1(V * En).T
@@ -283,26 +293,26 @@ def _structure(c: Coupled, xdot: ca.Function | None) -> ca.Function:
 
 
 def _loads_function(c: Coupled, dynamic_stall: bool) -> ca.Function:
-    """``loads(x, kin…, d, pitch, un, ut[, fs], p) -> (Q, W, fst)``: the aerodynamic loads at one state.
+    """``loads(kin…, wn, wt, pitch, un, ut[, fs], p) -> (Q, W, fst)``: the aerodynamic loads at one state.
 
-    Q (nq) the generalised forces of the BEM loads at the stations (`_aero`), zero on the DOFs that no load
-    acts on (the generator, the dampers: `Coupled.loaded`); W, fst the stations' relative speed and f_s^st
-    (the dynamic-stall update's inputs). The tower factors are evaluated at the stations' positions in `kin`.
+    Q (nq) the generalised forces of the BEM loads at the stations (`_aero`) in the relative inflow wn, wt
+    (`_relative`), zero on the DOFs that no load acts on (the generator, the dampers: `Coupled.loaded`);
+    W, fst the stations' relative speed and f_s^st (the dynamic-stall update's inputs).
     """
     kin_fn = _kinematics_function(c, _positions(c))
-    x, d = ca.MX.sym("x", c.nx), ca.MX.sym("d", c.wind.n_data)
     kin = [ca.MX.sym(kin_fn.name_out(i), kin_fn.sparsity_out(i)) for i in range(kin_fn.n_out())]
+    w = [ca.MX.sym("wn", c.m), ca.MX.sym("wt", c.m)]
     pitch, p = ca.MX.sym("pitch", 3), ca.MX.sym("p", len(c.p))
     ind = _stage_args(c, dynamic_stall)
     fs = ind[2] if dynamic_stall else 0
-    aero = _aero(c, _tower(c, x, kin, p), kin, d, pitch, ind[0], ind[1], fs, p, dynamic_stall)
+    aero = _aero(c, w, kin, pitch, ind[0], ind[1], fs, p, dynamic_stall)
     stray = set(aero["Q"].sparsity().row()) - set(c.loaded)
     if stray:  # a load on a DOF that `Coupled.loaded` leaves out would be lost by the load history
         names = sorted(c.model.state_names[i] for i in stray)
         raise RuntimeError(f"aerodynamic loads on {names}, which Coupled.loaded leaves out")
     Q = ca.densify(aero["Q"])
     return ca.Function(
-        "turbine_loads" + "_ds" * dynamic_stall, [x, *kin, d, pitch, *ind, p], [Q, aero["W"], aero["fst"]]
+        "turbine_loads" + "_ds" * dynamic_stall, [*kin, *w, pitch, *ind, p], [Q, aero["W"], aero["fst"]]
     )
 
 
@@ -319,7 +329,8 @@ def _rhs_function(c: Coupled, dynamic_stall: bool) -> ca.Function:
     coef = ca.MX.sym("c", c.model.function("coeffs", c.variant).size1_out(0))
     still = ca.MX.zeros(3)
     kin = _kinematics_function(c, _positions(c))(x, t, p, ca.vertcat(pitch, still))
-    Q = _loads_function(c, dynamic_stall)(x, *kin, d, pitch, *ind, p)[0]
+    w = _relative(c, _tower(c, x, kin, p), kin, d)
+    Q = _loads_function(c, dynamic_stall)(*kin, *w, pitch, *ind, p)[0]
     xd = _structure(c, None)(x, ca.vertcat(Q, Tg, _pitch_inputs(pitch, still)), t, c.unpack(p)[0], coef)
     args = [x, t, d, pitch, Tg, *ind, p, coef]
     names = ["x", "t", "d", "pitch", "Tg", *(i.name() for i in ind), "p", "c"]
@@ -357,10 +368,11 @@ def _step_function(c: Coupled, xdot: ca.Function | None = None) -> ca.Function:
     rate = (pitch_next - pitch) / dt  # the pitch is linear over the step
     kin0 = _kinematics_function(c, _positions(c))(x, t, p, ca.vertcat(pitch, rate))
     g0 = _tower(c, x, kin0, p)
-    vx0, vy0 = _inflow(c, g0, kin0, d, Om, p)
+    w = _relative(c, g0, kin0, d)
+    vx0, vy0 = _inflow(c, g0, kin0, d, Om, p, w)
     phi0_next, a, ap = _induction_fn(c.bem)(phi0, vx0, vy0, pitch)
     un, ut = _induced(c, a, ap, vx0, vy0, dbemt_v)
-    Q, W0, fst0 = _loads_function(c, ds)(x, *kin0, d, pitch, un, ut, *([fs] if ds else []), p)
+    Q, W0, fst0 = _loads_function(c, ds)(*kin0, *w, pitch, un, ut, *([fs] if ds else []), p)
     loaded = list(c.loaded)
     Q0 = Q[loaded]
     structure = _structure(c, xdot)
@@ -482,11 +494,12 @@ def observe_function(c: Coupled, xdot: ca.Function | None = None) -> ca.Function
     a_pitch = ca.vertcat(pitch, pitch_rate)
     kin = _kinematics_function(c)(x, t, p, a_pitch)
     g = _tower(c, x, kin, p)
-    vx0, vy0 = _inflow(c, g, kin, d, Om, p)
+    w = _relative(c, g, kin, d)
+    vx0, vy0 = _inflow(c, g, kin, d, Om, p, w)
     a, ap = _induction_factors_fn(c.bem)(phi0, vx0, vy0, pitch)
     un, ut = _induced(c, a, ap, vx0, vy0, dbemt_v)
     ds = c.aero_options.dynamic_stall
-    aero = _aero(c, g, kin, d, pitch, un, ut, fs if ds else 0, p, ds)
+    aero = _aero(c, w, kin, pitch, un, ut, fs if ds else 0, p, ds)
     Q = aero["Q"]
     xd = _structure(c, xdot)(x, ca.vertcat(Q, Tg, _pitch_inputs(pitch, pitch_rate)), t, pm, coef)
     w = ca.DM(np.tile(c.bem.weights, 3))
@@ -589,13 +602,14 @@ def static_functions(c: Coupled):
     still = ca.MX.zeros(3)  # the pitch frozen
     kin = _kinematics_function(c)(x, t, p, ca.vertcat(pitch, still))
     g = _tower(c, x, kin, p)
-    vx0, vy0 = _inflow(c, g, kin, d, Om, p)
+    w = _relative(c, g, kin, d)
+    vx0, vy0 = _inflow(c, g, kin, d, Om, p, w)
     phi_next, a, ap = _induction_fn(c.bem)(phi0, vx0, vy0, pitch)
     ds = c.aero_options.dynamic_stall
     # The aerodynamic states at their quasi-steady values: DBEMT's v = (a vx0, a' vy0), f_s = f_s^st(α); the
     # loads of a steady past, the same at the last two step starts.
-    fst = _aero(c, g, kin, d, pitch, a * vx0, ap * vy0, 0, p, ds)["fst"]
-    Q = _aero(c, g, kin, d, pitch, a * vx0, ap * vy0, fst, p, ds)["Q"]
+    fst = _aero(c, w, kin, pitch, a * vx0, ap * vy0, 0, p, ds)["fst"]
+    Q = _aero(c, w, kin, pitch, a * vx0, ap * vy0, fst, p, ds)["Q"]
     Q_loaded = ca.densify(Q)[list(c.loaded)]
     frozen = ca.Function("frozen", [x, rest, t, d, dt, p], [a * vx0, ap * vy0, fst, Tg, Q_loaded, phi_next])
     un_f, ut_f, fs_f, Tg_f = (ca.MX.sym(s, n) for s, n in (("un", c.m), ("ut", c.m), ("fs", c.m), ("Tg", 1)))

@@ -34,7 +34,8 @@ def _induction(c, z, d):
     x, phi0, _, pitch = c.split(z)
     _, Om, *_ = c.model.function("rotor")(x, 0.0, c.unpack(c.p)[0])
     kin = step._kinematics_function(c)(x, 0.0, c.p, np.concatenate([pitch, np.zeros(3)]))
-    vx0, vy0 = step._inflow(c, None, kin, d, Om, c.p)
+    w = step._relative(c, None, kin, d)
+    vx0, vy0 = step._inflow(c, None, kin, d, Om, c.p, w)
     _, a, ap = step._induction_fn(c.bem)(phi0, vx0, vy0, pitch)
     return kin, vx0, vy0, a, ap
 
@@ -97,10 +98,11 @@ def test_the_history_of_a_steady_start_is_the_loads_there(released):
     z = initial_state(c, 0.01)
     Q1, Q2 = (np.asarray(v) for v in c.split_loads(z))
     assert np.array_equal(Q1, Q2)
-    x, _, _, pitch = c.split(z)
+    pitch = c.split(z)[3]
     d = c.wind.data(np.array([0.0]))[:, 0]
     kin, vx0, vy0, a, ap = _induction(c, z, d)
-    Q = step._loads_function(c, False)(x, *kin, d, pitch, a * vx0, ap * vy0, c.p)[0]
+    w = step._relative(c, None, kin, d)
+    Q = step._loads_function(c, False)(*kin, *w, pitch, a * vx0, ap * vy0, c.p)[0]
     Q = np.asarray(ca.DM(Q)).ravel()[list(c.loaded)]
     # The static start solved the induction to convergence: one more Newton update moves φ0 by ~1e-12.
     assert np.allclose(Q1, Q, rtol=1e-9, atol=1e-6 * np.max(np.abs(Q)))
