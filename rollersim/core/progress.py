@@ -92,7 +92,10 @@ class Progress:
         line = tqdm.format_meter(
             done, total, now - t0, prefix=self.what, unit=self.unit, initial=initial, bar_format=_LOG_FORMAT
         )
-        print(line, file=self.file, flush=True)
+        # The line and its newline in one write: print() writes them apart, and a signal between the two left
+        # the run's "interrupted" line glued to an unfinished progress line (tests/reliability/test_hangs.py).
+        self.file.write(line + "\n")
+        self.file.flush()
 
     def close(self) -> None:
         """End the open run (if any): a terminal bar is left at its last state, on its own line."""
