@@ -129,6 +129,19 @@ def generator_rate_coefficient(model: Model) -> float:
     return float(grad(np.zeros(nx), gear)) / 97.0
 
 
+@functools.cache
+def loaded_dofs(model: Model) -> tuple[int, ...]:
+    """The DOFs some blade station's velocity depends on: the nonzero columns of ``{model}_basis``'s J_n, J_t.
+
+    The loads' virtual work acts on these alone (`rollersim.turbine.step`), so the step's load history carries
+    them alone. The basis is called on symbols, its blade index too, so the columns are every blade's.
+    """
+    basis = model.function("basis")
+    args = [ca.SX.sym(basis.name_in(i), basis.sparsity_in(i)) for i in range(basis.n_in())]
+    Jn, Jt = basis(*args)[:2]
+    return tuple(sorted({*ca.sparsify(Jn).sparsity().get_col(), *ca.sparsify(Jt).sparsity().get_col()}))
+
+
 @dataclass(frozen=True, eq=False)
 class Coupled:
     """Everything a run fixes: the generated model, its parameters, the BEM, the controller, the wind.
@@ -184,12 +197,8 @@ class Coupled:
 
     @property
     def loaded(self) -> tuple[int, ...]:
-        """The DOFs that the aerodynamic loads act on: all but the generator angle q13 and the dampers' own.
-
-        `rollersim.turbine.step` checks this against the nonzeros of the loads' virtual work.
-        """
-        names = self.model.state_names[: self.nq]
-        return tuple(i for i, n in enumerate(names) if n != "q13" and n[:-1] not in ("theta", "z"))
+        """The DOFs that the aerodynamic loads act on (`loaded_dofs`): turbine16's all but q13 and the rollers."""
+        return loaded_dofs(self.model)
 
     @property
     def n_history(self) -> int:

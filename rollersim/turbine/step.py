@@ -251,21 +251,17 @@ def _aero(c: Coupled, w, kin, pitch, un, ut, fs, p, dynamic_stall: bool):
     return {"Q": Q, "pn": pn, "pt": pt, "pos": pos, "En": En, "Et": Et, "alpha": al, "W": W, "fst": fst}
 
 
-def _inflow(c: Coupled, g, kin, d, Omega, p, w):
+def _inflow(c: Coupled, kin, Omega, p, w):
     """The inflow (vx0, vy0) of the induction update at the step start (`rollersim.turbine.unsteady`).
 
-    ``"frozen"``: vx0 = V·e_n (wind at the step start), vy0 = Ω r cos(cone) (rigid rotation).
     ``"quasi-steady"`` (AeroDyn's BEMT): the relative inflow with the structural velocities, vx0 = V·e_n − v_n,
-    vy0 = v_t − V·e_t: w, the loads' relative inflow (`_relative`).
+    vy0 = v_t − V·e_t: w, the loads' relative inflow (`_relative`). ``"frozen"``: vx0 = V·e_n = wn + v_n (the
+    wind at the step start), vy0 = Ω r cos(cone) (rigid rotation).
     """
-    _, _, pos, En, _, _, _ = kin
     if c.aero_options.induction == "quasi-steady":
         return w
-    V = _wind_fn(c, c.m)(pos, d)
-    V = V if g is None else _apply_tower(V, g)
-    vx0 = ca.sum1(V * En).T
     vy0 = Omega * ca.cos(p[c.pidx("cone")]) * ca.DM(c.stations[1])
-    return vx0, vy0
+    return w[0] + kin[0], vy0
 
 
 def _pitch_inputs(pitch, pitch_rate):
@@ -306,10 +302,6 @@ def _loads_function(c: Coupled, dynamic_stall: bool) -> ca.Function:
     ind = _stage_args(c, dynamic_stall)
     fs = ind[2] if dynamic_stall else 0
     aero = _aero(c, w, kin, pitch, ind[0], ind[1], fs, p, dynamic_stall)
-    stray = set(aero["Q"].sparsity().row()) - set(c.loaded)
-    if stray:  # a load on a DOF that `Coupled.loaded` leaves out would be lost by the load history
-        names = sorted(c.model.state_names[i] for i in stray)
-        raise RuntimeError(f"aerodynamic loads on {names}, which Coupled.loaded leaves out")
     Q = ca.densify(aero["Q"])
     return ca.Function(
         "turbine_loads" + "_ds" * dynamic_stall, [*kin, *w, pitch, *ind, p], [Q, aero["W"], aero["fst"]]
@@ -337,9 +329,11 @@ def _rhs_function(c: Coupled, dynamic_stall: bool) -> ca.Function:
     return ca.Function("turbine_rhs" + "_ds" * dynamic_stall, args, [xd], names, ["xdot"])
 
 
-#: The structure's loads over a step at its fraction s ∈ [0, 1] (`_step_function`): the weights of the loads at
-#: the step start t_k and at t_k − dt, t_k − 2 dt in the quadratic through the three (OpenFAST's InterpOrder = 2).
 def _extrapolation_weights(s: float) -> tuple[float, float, float]:
+    """The weights of the loads at t_k, t_k − dt, t_k − 2 dt for the fraction s ∈ [0, 1] of the step from t_k.
+
+    The quadratic through the three (OpenFAST's InterpOrder = 2), evaluated at t_k + s dt (`_step_function`).
+    """
     return 1 + 1.5 * s + 0.5 * s * s, -(2 * s + s * s), 0.5 * s + 0.5 * s * s
 
 
@@ -369,7 +363,7 @@ def _step_function(c: Coupled, xdot: ca.Function | None = None) -> ca.Function:
     kin0 = _kinematics_function(c, _positions(c))(x, t, p, ca.vertcat(pitch, rate))
     g0 = _tower(c, x, kin0, p)
     w = _relative(c, g0, kin0, d)
-    vx0, vy0 = _inflow(c, g0, kin0, d, Om, p, w)
+    vx0, vy0 = _inflow(c, kin0, Om, p, w)
     phi0_next, a, ap = _induction_fn(c.bem)(phi0, vx0, vy0, pitch)
     un, ut = _induced(c, a, ap, vx0, vy0, dbemt_v)
     Q, W0, fst0 = _loads_function(c, ds)(*kin0, *w, pitch, un, ut, *([fs] if ds else []), p)
@@ -495,7 +489,7 @@ def observe_function(c: Coupled, xdot: ca.Function | None = None) -> ca.Function
     kin = _kinematics_function(c)(x, t, p, a_pitch)
     g = _tower(c, x, kin, p)
     w = _relative(c, g, kin, d)
-    vx0, vy0 = _inflow(c, g, kin, d, Om, p, w)
+    vx0, vy0 = _inflow(c, kin, Om, p, w)
     a, ap = _induction_factors_fn(c.bem)(phi0, vx0, vy0, pitch)
     un, ut = _induced(c, a, ap, vx0, vy0, dbemt_v)
     ds = c.aero_options.dynamic_stall
@@ -603,7 +597,7 @@ def static_functions(c: Coupled):
     kin = _kinematics_function(c)(x, t, p, ca.vertcat(pitch, still))
     g = _tower(c, x, kin, p)
     w = _relative(c, g, kin, d)
-    vx0, vy0 = _inflow(c, g, kin, d, Om, p, w)
+    vx0, vy0 = _inflow(c, kin, Om, p, w)
     phi_next, a, ap = _induction_fn(c.bem)(phi0, vx0, vy0, pitch)
     ds = c.aero_options.dynamic_stall
     # The aerodynamic states at their quasi-steady values: DBEMT's v = (a vx0, a' vy0), f_s = f_s^st(α); the

@@ -35,7 +35,7 @@ def _induction(c, z, d):
     _, Om, *_ = c.model.function("rotor")(x, 0.0, c.unpack(c.p)[0])
     kin = step._kinematics_function(c)(x, 0.0, c.p, np.concatenate([pitch, np.zeros(3)]))
     w = step._relative(c, None, kin, d)
-    vx0, vy0 = step._inflow(c, None, kin, d, Om, c.p, w)
+    vx0, vy0 = step._inflow(c, kin, Om, c.p, w)
     _, a, ap = step._induction_fn(c.bem)(phi0, vx0, vy0, pitch)
     return kin, vx0, vy0, a, ap
 
