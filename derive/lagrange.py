@@ -42,12 +42,13 @@ class Particle:
     ----------
     mass : sympy.Expr
         m (kg), in the system's parameters.
-    position : sympy.Matrix
-        r (3 × 1, m) in an inertial frame, a function of q, t and the prescribed coordinates (not of q̇).
+    position : sympy.ImmutableMatrix
+        r (3 × 1, m) in an inertial frame, a function of q, t and the prescribed coordinates (not of q̇);
+        immutable, so that a particle's terms are derived once for all the variants (`particle_terms`).
     """
 
     mass: sp.Expr
-    position: sp.Matrix
+    position: sp.ImmutableMatrix
 
 
 @dataclass(frozen=True)
@@ -173,16 +174,24 @@ class EquationsOfMotion:
 
 
 def particle_terms(system: LagrangianSystem) -> tuple[ParticleTerms, ...]:
-    """J, v_a and a₀ of every particle of `system` (module docstring), by SymPy differentiation."""
-    q, qd, t = system.q, system.qd, system.t
+    """J, v_a and a₀ of every particle of `system` (module docstring), by SymPy differentiation.
+
+    Cached on the particles and the coordinates: a model's variants (which differ in Q only) and its Jacobi
+    integral share them (turbine16's rollers: 5.5 s each time).
+    """
+    return _particle_terms(system.particles, system.q, system.qd, system.t, system.prescribed)
+
+
+@lru_cache(maxsize=8)
+def _particle_terms(particles, q, qd, t, prescribed) -> tuple[ParticleTerms, ...]:
     out = []
-    for particle in system.particles:
+    for particle in particles:
         r = particle.position
         J = r.jacobian(q)
-        v_a = sp.diff(r, t) + sum((sp.diff(r, a) * ad for a, ad, _ in system.prescribed), sp.zeros(3, 1))
+        v_a = sp.diff(r, t) + sum((sp.diff(r, a) * ad for a, ad, _ in prescribed), sp.zeros(3, 1))
         v = J * sp.Matrix(qd) + v_a
         a0 = v.jacobian(q) * sp.Matrix(qd) + sp.diff(v, t)
-        for a, ad, add in system.prescribed:
+        for a, ad, add in prescribed:
             a0 += sp.diff(v, a) * ad + sp.diff(v, ad) * add
         out.append(ParticleTerms(particle.mass, J, v_a, a0))
     return tuple(out)

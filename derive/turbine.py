@@ -760,7 +760,7 @@ def roller_particles() -> tuple[Particle, ...]:
         local = [af * QF[j], -(a * QE[j] + Re * sp.sin(beta)), x0 + Re * sp.cos(beta)]
         c, s = sp.cos(PITCH[j]), sp.sin(PITCH[j])  # cos, sin of pitch + tw0, expanded (tw0 is a parameter)
         p_r = _turn(c * sp.cos(tw0) - s * sp.sin(tw0), s * sp.cos(tw0) + c * sp.sin(tw0), local)
-        out.append(Particle(me, sp.Matrix(_add(kin.r_T, _mv(kin.R_N, _add(kin.rho_H, _mv(R_CN, p_r)))))))
+        out.append(Particle(me, sp.ImmutableMatrix(_add(kin.r_T, _mv(kin.R_N, _add(kin.rho_H, _mv(R_CN, p_r)))))))
     return tuple(out)
 
 
